@@ -181,13 +181,15 @@ def planar_faces(verts: np.ndarray, tris: np.ndarray, tol: float) -> np.ndarray:
     return face
 
 
-def face_planes(verts, tris, tri_face, nf, origin):
+def face_planes(verts, tris, tri_face, nf, origin, centre):
     """(nf, 4) plane (unit n, d) of every face. n is the direction of the face's area
     vector (its triangles' summed, which its loop's equals); d makes the cone of the face
     about any point as big as its triangles' cones: |A| (n.o + d) = -sum of a_t.(x_t - o)
     (a_t, x_t: a triangle's area vector and centroid; o, per triangle, its cell's first
     vertex, against cancellation). That is the face's plane when the face is planar, and
-    keeps cell volumes from faces exact when it bends below the tolerance."""
+    keeps cell volumes from faces exact when it bends below the tolerance. A face of
+    degenerate triangles only (no area vector) gets the plane through its first triangle
+    facing away from ``centre`` (per triangle: its cell's centroid)."""
     p = verts[tris] - origin[:, None, :]
     av = 0.5 * np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     area_vec = np.zeros((nf, 3))
@@ -196,8 +198,21 @@ def face_planes(verts, tris, tri_face, nf, origin):
     o = np.zeros((nf, 3))
     o[tri_face] = origin  # one origin per face: its triangles share a cell
     size = np.linalg.norm(area_vec, axis=1)
-    n = area_vec / size[:, None]
-    return np.column_stack([n, -moment / size - np.einsum("ij,ij->i", n, o)])
+    flat = size == 0
+    n = area_vec / np.where(flat, 1.0, size)[:, None]
+    d = -moment / np.where(flat, 1.0, size) - np.einsum("ij,ij->i", n, o)
+    if flat.any():
+        first = np.zeros(nf, dtype=np.int64)
+        first[tri_face[::-1]] = np.arange(len(tris))[::-1]
+        t = first[flat]
+        q = verts[tris[t]]
+        e = q[:, 1] - q[:, 0]
+        e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-300)
+        r = q.mean(axis=1) - centre[t]
+        r -= np.einsum("ij,ij->i", r, e)[:, None] * e
+        n[flat] = r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-300)
+        d[flat] = -np.einsum("ij,ij->i", n[flat], q.mean(axis=1))
+    return np.column_stack([n, d])
 
 
 def boundary_loops(tris: np.ndarray, tri_face: np.ndarray, nf: int, n_verts: int):
@@ -466,7 +481,8 @@ def build_convexification(mesh, ext, cells, *, cut_base, n_cuts, seconds, candid
     face_cell[tri_face] = tri_cell
     fo = np.searchsorted(face_cell, np.arange(len(cells) + 1))
     face_area = np.bincount(tri_face, weights=tarea, minlength=nf)
-    planes = face_planes(verts, tris, tri_face, nf, verts[vo[:-1]][tri_cell])
+    centre = np.add.reduceat(verts, vo[:-1], axis=0) / nv[:, None]
+    planes = face_planes(verts, tris, tri_face, nf, verts[vo[:-1]][tri_cell], centre[tri_cell])
     fn = planes[:, :3]
 
     # provenance: labels say which boundary triangles, container faces and cuts a face may

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from tetra_convexify.core.exterior import Exterior
-from tetra_convexify.core.polyhedra import build_convexification, boundary_loops, planar_faces
+from tetra_convexify.core.polyhedra import boundary_loops, build_convexification, face_planes, planar_faces
 from tetra_convexify.core.tetmesh import TetMesh
 
 TOL = 1e-3  # coplanarity tolerance handed to the face construction (cells of size 1)
@@ -182,6 +182,22 @@ def test_planar_faces_labels_are_triangles_of_their_face_and_every_face_is_a_dis
     assert np.array_equal(lab[lab], lab)  # a face's label is one of its own triangles
     _, face = np.unique(lab, return_inverse=True)
     assert boundary_loops(tris, face.reshape(-1), int(face.max()) + 1, len(v))[2].all()
+
+
+def test_face_planes_keep_the_cone_volume_of_a_bent_face_and_place_a_degenerate_one():
+    v = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0.01], [0, 1, 0], [2, 0, 0], [3, 0, 0]])
+    tris = np.array([[0, 1, 2], [0, 2, 3], [0, 4, 5]])  # a bent square, a zero-area triangle
+    tri_face = np.array([0, 0, 1])
+    o = np.array([[0.3, 0.2, -1.0]] * 3)  # any point: cones are measured from it
+    centre = np.array([[0.5, 0.5, -1.0]] * 3)
+    pl = face_planes(v, tris, tri_face, 2, o, centre)
+    assert np.linalg.norm(pl[:, :3], axis=1) == pytest.approx([1.0, 1.0], rel=1e-12)
+    q = v[tris[:2]] - o[0]
+    cones = np.einsum("ij,ij->i", 0.5 * np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]), q.mean(axis=1)).sum()
+    area = np.linalg.norm(0.5 * np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]).sum(axis=0))
+    assert area * -(pl[0, 3] + pl[0, :3] @ o[0]) == pytest.approx(cones, rel=1e-12)
+    assert np.abs(v[[0, 4, 5]] @ pl[1, :3] + pl[1, 3]).max() < 1e-12  # through the segment
+    assert pl[1, :3] @ (v[4] - centre[0]) > 0  # facing away from the cell
 
 
 # ---- the invariant on convexified samples --------------------------------------------
