@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from .cut_selection import convexity_violators, reflex_edges, score_planes
+from .merge_cells import merge_thin_cells
 from .exterior import Exterior, exterior_volume, from_manifold, group_shells, surface_volume, to_manifold, triangle_planes
 from .polyhedra import Convexification, build_convexification
 from .tetmesh import TetMesh
@@ -31,7 +32,12 @@ class ConvexifyCancelled(Exception):
 
 
 def _components(man, label: int, min_vol: float):
-    return group_shells(man, label, min_vol)
+    """(pieces, slivers): the connected pieces of a manifold, split at ``min_vol``. Slivers
+    are too small to cut further but are exterior volume all the same: the caller keeps
+    them (merged into a neighbouring cell at the end) so no volume and no boundary area is lost."""
+    shells = group_shells(man, label, 0.0)
+    vols = [surface_volume(v, t) for v, t, _ in shells]
+    return [s for s, v in zip(shells, vols) if v > min_vol], [s for s, v in zip(shells, vols) if v <= min_vol]
 
 
 def _halfspace_box(n, d, center, radius):
@@ -98,8 +104,8 @@ def _measure(verts, tris, tol):
 
 
 def _try_cut(piece, plane, eps, tol, n_reflex, cut_label, min_vol, radius, allow_equal=False):
-    """Split ``piece`` by ``plane``; return the child components, or None when the cut is
-    rejected (a side is empty, faces in the plane end up on the wrong side, labelled area
+    """Split ``piece`` by ``plane``; return (children, their measures, labels of the faces in
+    the plane, slivers), or None when the cut is rejected (a side is empty, faces in the plane end up on the wrong side, labelled area
     is not conserved, or some child does not have fewer reflex edges)."""
     verts, tris, labels = piece
     n, d = plane[:3], plane[3]
@@ -126,8 +132,8 @@ def _try_cut(piece, plane, eps, tol, n_reflex, cut_label, min_vol, radius, allow
     # the result recovers their provenance geometrically from this list
     inplane = np.unique(labels[inpl])
     for front, behind in _split_variants(man, n, d, center, radius, shift):
-        kf = [] if front.is_empty() else _components(front, cut_label, min_vol)
-        kb = [] if behind.is_empty() else _components(behind, cut_label + 1, min_vol)
+        kf, sf = ([], []) if front.is_empty() else _components(front, cut_label, min_vol)
+        kb, sb = ([], []) if behind.is_empty() else _components(behind, cut_label + 1, min_vol)
         if not kf and not kb:
             return None
         if not kf or not kb:
@@ -143,7 +149,7 @@ def _try_cut(piece, plane, eps, tol, n_reflex, cut_label, min_vol, radius, allow
         worst = max(counts)
         if worst > n_reflex or (worst == n_reflex and not allow_equal):
             continue
-        return kids, counts, inplane
+        return kids, counts, inplane, sf + sb
     return None
 
 
@@ -193,7 +199,7 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
 
     stack = [(p, _measure(p[0], p[1], tol), 0) for p in reversed(ext.pieces)]
     cells, rejected, n_cuts, done_vol = [], 0, 0, 0.0
-    cut_planes, absorbed = [], []
+    cut_planes, absorbed, slivers = [], [], []
     stuck = 0
     total = max(ext.volume, 1e-300)
     while stack:  # the one loop: over pieces
@@ -206,7 +212,8 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
             result = None if plane is None else _try_cut(
                 piece, plane, eps, tol, n_reflex, cut_base + 2 * n_cuts, min_vol, radius, allow_equal=True)
             if result is not None:  # convex pieces of a convex piece: still convex
-                kids, counts, inplane = result
+                kids, counts, inplane, bits = result
+                slivers.extend(bits)
                 cut_planes.append(plane)
                 absorbed.append(inplane)
                 n_cuts += 1
@@ -264,11 +271,14 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
             cells.append(piece)
             done_vol += surface_volume(verts, tris)
             continue
-        kids, counts, inplane = result
+        kids, counts, inplane, bits = result
+        slivers.extend(bits)
         cut_planes.append(planes[tri])
         absorbed.append(inplane)
         n_cuts += 1
         stack.extend((kid, cnt, stall + 1 if stalled and cnt == n_reflex else stall) for kid, cnt in zip(kids, counts))
+    n_pieces = len(cells)
+    cells, merged = merge_thin_cells(cells, tol, cut_base, slivers, should_cancel)
     seconds = time.perf_counter() - t0
     return build_convexification(
         mesh, ext, cells, cut_base=cut_base, n_cuts=n_cuts, seconds=seconds, candidates=k, seed=seed,

@@ -79,6 +79,32 @@ def _overlapping_pairs(conv: Convexification, vcell: np.ndarray, tol: float):
     return out
 
 
+def _tri_areas(conv: Convexification) -> np.ndarray:
+    p = conv.verts[conv.tris]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+def hull_defects(conv: Convexification, cells: np.ndarray) -> np.ndarray:
+    """Hull volume minus cell volume per cell (0 for a convex cell). A loop over the few cells
+    the face-plane test flagged."""
+    import manifold3d
+
+    defect = np.zeros(len(cells))
+    for k, c in enumerate(cells):  # the flagged cells only
+        v = conv.verts[conv.cell_vert_offsets[c]:conv.cell_vert_offsets[c + 1]]
+        hull = manifold3d.Manifold.hull_points(np.ascontiguousarray(v, dtype=np.float64))
+        defect[k] = (0.0 if hull.is_empty() else hull.volume()) - conv.cell_volume[c]
+    return defect
+
+
+def solid_violations(conv: Convexification, cells: np.ndarray, tol: float) -> np.ndarray:
+    """Vertices more than ``tol`` in front of a solid triangle's plane, per cell: the brute
+    force test on the cell's own triangles, where slivers (whose planes are noise) do not vote."""
+    from .cut_selection import convexity_violators
+
+    return np.array([len(convexity_violators(conv.cell_verts(c), conv.cell_triangles(c), tol)) for c in cells])
+
+
 def container_volume(mesh, kind: str) -> float:
     if kind == "hull":
         return float(mesh.hull_volume)
@@ -116,8 +142,16 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     dist = np.einsum("ij,ij->i", planes[fi, :3], verts[vi]) + planes[fi, 3]
     bad = dist > tol
     if bad.any():
-        problems.append(f"{len(np.unique(conv.face_cell[fi[bad]]))} cells are not convex "
-                        f"(a vertex {dist.max():.3g} in front of a face plane)")
+        # A face made of a few rounding slivers has a plane set by noise: a cell flagged by its
+        # face planes is not convex only if a vertex stands in front of a solid triangle of it,
+        # or its convex hull holds more than a tolerance-thin layer over its surface
+        flagged = np.unique(conv.face_cell[fi[bad]])
+        area = np.bincount(_rows(conv.cell_tri_offsets), weights=_tri_areas(conv), minlength=n)[flagged]
+        defect = hull_defects(conv, flagged)
+        real = (solid_violations(conv, flagged, tol) > 0) | (defect > tol * area)
+        if real.any():
+            problems.append(f"{int(real.sum())} cells are not convex (a vertex {dist.max():.3g} in front of a "
+                            f"face plane, hull volume exceeding the cell's by up to {defect[real].max():.3g})")
     # planar: face loops lie on their planes and turn the way the normal says
     vec, area, f_of = _loop_geometry(conv)
     ld = np.einsum("ij,ij->i", planes[f_of, :3], verts[conv.face_loops]) + planes[f_of, 3]

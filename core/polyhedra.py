@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .contacts import boundary_contacts
 from .exterior import INTERNAL_LABEL, connected_components, manifold_edge_pairs, sliver_mask, triangle_planes
 
 BOUNDARY, CUT, HULL, BOX, MIXED = 0, 1, 2, 3, 4
@@ -509,54 +510,9 @@ def build_convexification(mesh, ext, cells, *, cut_base, n_cuts, seconds, candid
                     axis=0).reshape(-1, 3)
     fg = np.unique(fgs[:, :2], axis=0).reshape(-1, 2)
 
-    # boundary contacts. A cell triangle labelled with boundary triangle t is a piece of t:
-    # its area is the contact, exactly. Only where a cut plane contained t (t absorbed into
-    # the cut, its vertices snapped onto the plane) may manifold3d have relabelled that area
-    # as the cut; there the contact is measured geometrically, in the cut plane itself. A
-    # plane test with the coplanarity tolerance would instead credit t to every face within
-    # tol of it, including cells behind a thin wedge cell that really lies on t.
-    bm = kind == BOUNDARY
-    lk, linv = np.unique(np.stack([tri_face[bm], labels[bm]], axis=1), axis=0, return_inverse=True)
-    lk = lk.reshape(-1, 2)
-    l_area = np.bincount(linv.reshape(-1), weights=tarea[bm], minlength=len(lk)) if len(lk) else np.zeros(0)
-    m_b = ab_l < b
-    gl = np.unique(np.stack([group[ab_c[m_b]], ab_l[m_b]], axis=1), axis=0).reshape(-1, 2)
-    i, j = _pair_join(fg[:, 1], gl[:, 0])
-    gf, gt, gg = fg[i, 0], gl[j, 1], fg[i, 1]
-    facing = np.einsum("ij,ij->i", fn[gf], mesh.boundary_normals[gt]) < -1 + 1e-6
-    gf, gt, gg = gf[facing], gt[facing], gg[facing]
-    # against each cut triangle of the face in that group whose own cut plane holds t up to
-    # the snaps (each at most snap_tol) its vertices went through, in that plane: a face may
-    # join parts of nearly coplanar cuts, and only the part in t's plane lies on t
-    ng = max(n_cut_ids, 1)
-    ctri = np.flatnonzero(cm)
-    tkey = tri_face[ctri] * ng + tri_group[ctri]
-    o = np.argsort(tkey, kind="stable")
-    ctri, tkey = ctri[o], tkey[o]
-    k0 = np.searchsorted(tkey, gf * ng + gg)
-    cnt = np.searchsorted(tkey, gf * ng + gg, side="right") - k0
-    row = np.repeat(np.arange(len(gf)), cnt)
-    tr = ctri[np.repeat(k0, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))]
-    bp = mesh.points[mesh.boundary_faces[gt[row]]]
-    pl = cut_planes[cut_id[tr]] if len(tr) else np.zeros((0, 4))
-    tp = verts[tris[tr]]
-    ok = (np.abs(np.einsum("ikj,ij->ik", bp, pl[:, :3]) + pl[:, 3:4]).max(axis=1) <= 4 * snap_tol) & np.all(
-        np.minimum(tp.max(axis=1), bp.max(axis=1)) - np.maximum(tp.min(axis=1), bp.min(axis=1)) >= -tol, axis=1)
-    row, bp, pl, tp = row[ok], bp[ok], pl[ok], tp[ok]
-    gu, gw = plane_basis(pl[:, :3]) if len(row) else (np.zeros((0, 3)), np.zeros((0, 3)))
-    org = -pl[:, 3:4] * pl[:, :3]
-
-    def _in_plane(q):
-        rel = q - org[:, None, :]
-        return np.stack([np.einsum("rkj,rj->rk", rel, gu), np.einsum("rkj,rj->rk", rel, gw)], axis=-1)
-
-    g_area = np.bincount(row, weights=convex_overlap_area(_in_plane(tp), _in_plane(bp)), minlength=len(gf))
-    # one row per (face, triangle): its labelled area plus what its cut triangles cover
-    cand = np.concatenate([lk, np.stack([gf, gt], axis=1)])
-    c_ov = np.concatenate([l_area, g_area])
-    ck, cinv_b = np.unique(cand, axis=0, return_inverse=True)
-    ck = ck.reshape(-1, 2)
-    b_ov = np.bincount(cinv_b.reshape(-1), weights=c_ov, minlength=len(ck)) if len(ck) else np.zeros(0)
+    # boundary contacts: labelled pieces, plus a geometric fill where labels fall short
+    ck, b_ov = boundary_contacts(mesh, verts, tris, labels, tri_face, b, cut_base, cut_planes,
+                                 ext.container_planes, ext.scale, snap_tol)
     cf, ct = ck[:, 0], ck[:, 1]
     keep = b_ov > 1e-9 * face_area[cf]
     cf, ct, b_ov = cf[keep], ct[keep], b_ov[keep]

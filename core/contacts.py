@@ -1,0 +1,102 @@
+"""Which imaginary cells touch which boundary triangles of the mesh, and over what area.
+
+A cell triangle labelled with boundary triangle t is a piece of t: its area is contact with
+t, exactly. Labels miss a part of t only where t lay in a cutting plane (its vertices
+snapped onto it): manifold3d may then label that part as the cut, and rounding debris far
+thinner than the snapping tolerance is dropped between t and the cell beyond it. Only
+those triangles, the ones their labelled pieces leave short, get a geometric fill: the
+cut-labelled triangles of cells facing t, in a cutting plane that holds t up to the
+snapping, measured in that plane. Filling only what the labels leave short keeps a cell
+that lies a hair beyond a thin wedge cell on t from being credited with t as well.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .exterior import triangle_planes
+
+SHORT_RTOL = 1e-9  # a triangle whose labelled pieces fall short by more than this gets a fill
+
+
+def _plane_frame(planes: np.ndarray):
+    from .polyhedra import plane_basis
+
+    u, w = plane_basis(planes[:, :3])
+    return -planes[:, 3:4] * planes[:, :3], u, w
+
+
+def _in_plane(q: np.ndarray, org, u, w) -> np.ndarray:
+    rel = q - org[:, None, :]
+    return np.stack([np.einsum("rkj,rj->rk", rel, u), np.einsum("rkj,rj->rk", rel, w)], axis=-1)
+
+
+def on_container(points: np.ndarray, faces: np.ndarray, container_planes: np.ndarray, scale: float) -> np.ndarray:
+    """Boundary triangles lying in a container plane (nothing of the exterior is beyond them)."""
+    out = np.zeros(len(faces), dtype=bool)
+    for j in range(len(container_planes)):  # loop over the few container planes
+        d = np.abs(points[faces] @ container_planes[j, :3] + container_planes[j, 3]).max(axis=1)
+        out |= d <= 1e-9 * scale
+    return out
+
+
+def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base, cut_planes, container_planes,
+                      scale, snap_tol):
+    """(face, boundary triangle) rows and their contact areas: labelled pieces plus the fill.
+
+    verts, tris, labels, tri_face: all cells' triangles; labels < n_boundary are boundary
+    triangles, labels >= cut_base are cuts (cut id = (label - cut_base) // 2, plane
+    ``cut_planes[id]``); snap_tol: how far the cutting loop moved vertices onto a plane.
+    """
+    b = n_boundary
+    tarea = triangle_planes(verts, tris)[2]
+    bm = labels < b
+    key, inv = np.unique(np.stack([tri_face[bm], labels[bm]], axis=1), axis=0, return_inverse=True)
+    key = key.reshape(-1, 2)
+    area = np.bincount(inv.reshape(-1), weights=tarea[bm], minlength=len(key)) if len(key) else np.zeros(0)
+    p = mesh.points[mesh.boundary_faces]
+    t_area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    labelled = np.bincount(labels[bm], weights=tarea[bm], minlength=b)
+    short = np.flatnonzero((labelled < (1 - SHORT_RTOL) * t_area)
+                           & ~on_container(mesh.points, mesh.boundary_faces, container_planes, scale))
+    cm = (labels >= cut_base) & (labels < cut_base + 2 * len(cut_planes))
+    if not len(short) or not cm.any():
+        return key, area
+    # cutting planes holding a short triangle: every corner within the snaps (chunked pairs)
+    pairs_t, pairs_k = [], []
+    step = max(1, 2_000_000 // max(len(cut_planes), 1))
+    for s in range(0, len(short), step):  # chunks of short triangles
+        q = p[short[s:s + step]]  # (c, 3, 3)
+        dist = np.abs(np.einsum("ckj,pj->ckp", q, cut_planes[:, :3]) + cut_planes[:, 3]).max(axis=1)
+        i, k = np.nonzero(dist <= 4 * snap_tol)
+        pairs_t.append(short[s:s + step][i])
+        pairs_k.append(k)
+    pt, pk = np.concatenate(pairs_t), np.concatenate(pairs_k)
+    if not len(pt):
+        return key, area
+    # their cut-labelled cell triangles that face the boundary triangle and meet its box
+    ctri = np.flatnonzero(cm)
+    cid = (labels[ctri] - cut_base) // 2
+    o = np.argsort(cid, kind="stable")
+    ctri, cid = ctri[o], cid[o]
+    lo = np.searchsorted(cid, pk)
+    cnt = np.searchsorted(cid, pk, side="right") - lo
+    row = np.repeat(np.arange(len(pt)), cnt)
+    tau = ctri[np.repeat(lo, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))]
+    tn = triangle_planes(verts, tris[tau])[0]
+    bt = pt[row]
+    tp, bp = verts[tris[tau]], p[bt]
+    ok = (np.einsum("ij,ij->i", tn, mesh.boundary_normals[bt]) < -1 + 1e-6) & np.all(
+        np.minimum(tp.max(axis=1), bp.max(axis=1)) - np.maximum(tp.min(axis=1), bp.min(axis=1)) >= -4 * snap_tol,
+        axis=1)
+    row, tau, bt, tp, bp = row[ok], tau[ok], bt[ok], tp[ok], bp[ok]
+    if not len(row):
+        return key, area
+    org, u, w = _plane_frame(cut_planes[pk[row]])
+    from .polyhedra import convex_overlap_area
+
+    ov = convex_overlap_area(_in_plane(tp, org, u, w), _in_plane(bp, org, u, w))
+    fill_key = np.stack([tri_face[tau], bt], axis=1)
+    allk = np.concatenate([key, fill_key])
+    alla = np.concatenate([area, ov])
+    key, inv = np.unique(allk, axis=0, return_inverse=True)
+    return key.reshape(-1, 2), np.bincount(inv.reshape(-1), weights=alla, minlength=len(key))

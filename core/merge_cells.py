@@ -1,0 +1,110 @@
+"""Merging thin imaginary cells into a neighbour (a refinement beyond the paper).
+
+Real meshes carry float32 coordinates: the triangles of one flat CAD face are coplanar only to
+about 1e-8. A cut through one of them passes a hair above or below its neighbours and leaves
+wedge cells a few ulps thick between the cut and the boundary. They are exact, but useless:
+hundreds of cells that carry no volume, whose faces have planes set by rounding noise, and that
+put a second layer of cells within 1e-9 of the boundary. A cell thinner than the convexity
+tolerance can be merged into the neighbour across its cut: the union is convex within that
+same tolerance (the wedge is the only dent), its volume and its faces on the boundary are
+exactly those of the two cells, and one cell less is to be sorted.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .cut_selection import convexity_violators, reflex_edges
+from .exterior import from_manifold, surface_volume, to_manifold, triangle_planes
+
+
+MAX_TRIES = 6  # unions tried per thin cell
+DUST = 1e-6     # slivers thinner than this times the tolerance are rounding debris
+
+
+def cell_thickness(verts: np.ndarray, tris: np.ndarray) -> float:
+    """2 V / A: the thickness of a slab, about a third of a wedge's thick end."""
+    area = triangle_planes(verts, tris)[2].sum()
+    return 2.0 * surface_volume(verts, tris) / max(area, 1e-300)
+
+
+def is_convex_within(verts: np.ndarray, tris: np.ndarray, tol: float) -> bool:
+    """No reflex edge and no vertex more than ``tol`` in front of a solid triangle's plane."""
+    if reflex_edges(verts, tris, tol)[2].any():
+        return False
+    return len(convexity_violators(verts, tris, tol)) == 0
+
+
+def _boxes(cells):
+    lo = np.array([c[0].min(axis=0) for c in cells])
+    hi = np.array([c[0].max(axis=0) for c in cells])
+    return lo, hi
+
+
+def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_cancel=None):
+    """Merge every cell thinner than ``tol``, and every sliver (a piece too small to cut that
+    the cutting loop set aside), into an adjacent cell when their union is one closed piece,
+    convex within ``tol``. A sliver no cell takes stays a cell of its own: volume is never
+    dropped. Returns (cells, merged count). The loop runs over the thin cells and slivers
+    only (a few percent of the cells); a merged cell that is still thin is tried again."""
+    # dust: shells a millionth of the tolerance thick are rounding debris of a split, with
+    # neither volume nor a face anything could sort against (dropping more than that loses
+    # boundary coverage: measured on fea_bracket_kiefer)
+    slivers = [s for s in slivers if cell_thickness(s[0], s[1]) >= DUST * tol]
+    n_cells = len(cells)
+    cells = list(cells) + slivers
+    if len(cells) < 2:
+        return cells, 0
+    thick = np.array([cell_thickness(v, t) for v, t, _ in cells])
+    vol = np.array([surface_volume(v, t) for v, t, _ in cells])
+    lo, hi = _boxes(cells)
+    # cut ids each cell has faces on: the cell across a cut face shares the id
+    cut_ids = [np.unique((lab[lab >= cut_base] - cut_base) // 2) for _, _, lab in cells]
+    alive = np.ones(len(cells), dtype=bool)
+    todo = (thick < tol) | (np.arange(len(cells)) >= n_cells)
+    queue = list(np.flatnonzero(todo)[np.argsort(thick[todo], kind="stable")])
+    merged = 0
+    while queue:  # loop over thin cells
+        if should_cancel is not None and should_cancel():
+            from .convexify import ConvexifyCancelled
+
+            raise ConvexifyCancelled("convexification cancelled")
+        w = int(queue.pop(0))
+        if not alive[w]:
+            continue
+        near = np.flatnonzero(alive & np.all(np.minimum(hi, hi[w]) - np.maximum(lo, lo[w]) >= -tol, axis=1))
+        near = near[near != w]
+        if not len(near):
+            continue
+        vw, tw, lw = cells[w]
+        mw = to_manifold(vw, tw, lw)
+        best = None
+        # cells sharing a cut with it, the biggest first: a thin cell's partner across its
+        # cut face is usually the large cell it was cut from. A sliver may have lost its cut
+        # faces to rounding: it tries its biggest neighbours instead.
+        shares = np.array([len(np.intersect1d(cut_ids[w], cut_ids[x], assume_unique=True)) > 0 for x in near])
+        pick = near[shares] if shares.any() or w < n_cells else near
+        for x in pick[np.argsort(-vol[pick], kind="stable")][:MAX_TRIES]:
+            vx, tx, lx = cells[x]
+            union = mw + to_manifold(vx, tx, lx)
+            if union.is_empty() or len(union.decompose()) != 1:
+                continue  # touching along an edge or not at all
+            v, t, lab = from_manifold(union, -1)
+            if (lab < 0).any() or abs(surface_volume(v, t) - vol[w] - vol[x]) > 1e-9 * max(vol[x], 1e-300) + tol ** 3:
+                continue  # the union made new faces or lost volume: not a clean merge
+            if is_convex_within(v, t, tol):
+                best = (int(x), (v, t, lab))
+                break
+        if best is None:
+            continue
+        x, cell = best
+        cells[x] = cell
+        cut_ids[x] = np.union1d(cut_ids[x], cut_ids[w])
+        alive[w] = False
+        merged += 1
+        vol[x] = surface_volume(cell[0], cell[1])
+        lo[x], hi[x] = cell[0].min(axis=0), cell[0].max(axis=0)
+        thick[x] = cell_thickness(cell[0], cell[1])
+        if thick[x] < tol:
+            queue.append(x)
+    return [c for c, a in zip(cells, alive) if a], merged
+
