@@ -1,25 +1,172 @@
-"""Convex hull of a point set, through manifold3d in float64."""
+"""Convex hull of a point set in float64: manifold3d's QuickHull, then made exact.
+
+manifold3d's QuickHull treats points within its epsilon (about 1e-7 times the largest
+coordinate) of a hull face as inside and drops them. On comb 80 boundary points lie up to
+3.5e-6 outside the hull it returns, so the mesh sticks out of its own "hull" by 9.6e-7 of
+volume and container minus solid loses exactly that. ``convex_hull`` therefore inserts every
+point still outside (beneath-beyond, farthest first) until none is beyond any face by more
+than float64 roundoff.
+"""
 from __future__ import annotations
 
 import numpy as np
 
+# A point counts as outside a face (a, b, c) when det(b - a, c - a, p - a) exceeds this
+# times |b - a| |c - a| D (D: the point set's diagonal): a few hundred times the float64
+# roundoff of that determinant, so a distance of about 1e-13 D over a well-shaped face.
+OUTSIDE_RTOL = 1e-13
+_CHUNK = 1 << 22  # entries of one (points, faces) determinant block
+
+
+def _face_planes(verts: np.ndarray, tris: np.ndarray, rtol: float):
+    """Unnormalised outward normals n, offsets n.a, and each face's outside threshold."""
+    a = verts[tris[:, 0]]
+    e1, e2 = verts[tris[:, 1]] - a, verts[tris[:, 2]] - a
+    n = np.cross(e1, e2)
+    thr = rtol * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    return n, np.einsum("ij,ij->i", n, a), thr
+
+
+def _beyond(pts: np.ndarray, n: np.ndarray, nd: np.ndarray, thr: np.ndarray) -> np.ndarray:
+    """(k,) whether each point is beyond some face by more than that face's threshold.
+
+    Points are binned in a coarse grid; a cell's points are tested only against faces
+    whose plane comes within the cell's radius of its centre (a point beyond a plane is
+    at most that radius from the centre), which leaves a thin band of faces per cell.
+    """
+    out = np.zeros(len(pts), dtype=bool)
+    nl = np.linalg.norm(n, axis=1)
+    nl = np.where(nl > 0, nl, 1.0)  # a zero-area face has det 0: never beyond, always "near"
+    unit, off = n / nl[:, None], nd / nl
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    k = int(np.clip(round((len(pts) / 64) ** (1 / 3)), 1, 12))
+    size = np.maximum((hi - lo) / k, 1e-300)
+    cell = np.minimum(((pts - lo) / size).astype(np.int64), k - 1)
+    key = (cell[:, 0] * k + cell[:, 1]) * k + cell[:, 2]
+    order = np.argsort(key, kind="stable")
+    keys, first = np.unique(key[order], return_index=True)
+    bounds = np.append(first, len(order))
+    radius = 0.5 * float(np.linalg.norm(size)) * (1 + 1e-9) + 1e-12 * float(np.linalg.norm(hi - lo))
+    for c, s, e in zip(keys, bounds[:-1], bounds[1:]):  # a few hundred cells at most
+        centre = lo + (np.array([c // (k * k), (c // k) % k, c % k]) + 0.5) * size
+        near = np.flatnonzero(unit @ centre - off >= -radius)
+        if len(near) == 0:
+            continue
+        idx = order[s:e]
+        step = max(1, _CHUNK // len(near))
+        for b in range(0, len(idx), step):  # blocks of points, to bound memory
+            sub = idx[b:b + step]
+            out[sub] = (pts[sub] @ n[near].T - nd[near] > thr[near]).any(axis=1)
+    return out
+
+
+def _twins(tris: np.ndarray, n_verts: int) -> np.ndarray:
+    """(t, 3) face across each edge (corner c -> c+1) of a closed, consistently oriented surface."""
+    start = tris.reshape(-1)
+    end = tris[:, [1, 2, 0]].reshape(-1)
+    key = start * n_verts + end
+    order = np.argsort(key)
+    pos = np.searchsorted(key[order], end * n_verts + start)
+    pos = np.minimum(pos, len(key) - 1)
+    if not np.array_equal(key[order[pos]], end * n_verts + start):
+        raise ValueError("convex hull: the surface is not a closed oriented 2-manifold")
+    return (order[pos] // 3).reshape(-1, 3)
+
+
+def _flood(seed: np.ndarray, allowed: np.ndarray, nb: np.ndarray) -> np.ndarray:
+    """Faces reachable from ``seed`` across edges through ``allowed`` faces."""
+    reach = seed & allowed
+    while True:  # a few sweeps: the regions are small patches of a small hull
+        grow = allowed & ~reach & reach[nb].any(axis=1)
+        if not grow.any():
+            return reach
+        reach |= grow
+
+
+def _insert(verts: np.ndarray, tris: np.ndarray, p: int, height: np.ndarray, thr: np.ndarray):
+    """Beneath-beyond step: remove the faces point p sees, cone their horizon to p.
+
+    Visibility is the plain sign of the determinant (a threshold would leave p slightly
+    beyond a kept face and the next insertions would see a non-convex hull). Its noise on
+    nearly coplanar faces must not tear the visible cap: it is the faces reachable from
+    the face p is farthest beyond, plus any invisible islands not connected to the far
+    side; a horizon that still touches itself at a vertex takes in the faces there that p
+    is coplanar with. The cap is then a disc and its horizon one simple loop.
+    """
+    nb = _twins(tris, len(verts))
+    far = np.zeros(len(tris), dtype=bool)
+    far[int(np.argmin(height))] = True
+    seed = np.zeros(len(tris), dtype=bool)
+    seed[int(np.argmax(height - thr))] = True
+    vis = _flood(seed, height > 0, nb)
+    for _ in range(4):  # rarely more than one round
+        vis = ~_flood(far, ~vis, nb)  # invisible islands inside the cap join it
+        f, c = np.nonzero(vis[:, None] & ~vis[nb])
+        u, v = tris[f, c], tris[f, (c + 1) % 3]
+        uu, cnt = np.unique(u, return_counts=True)
+        if np.all(cnt == 1):
+            new = np.column_stack([u, v, np.full(len(u), p, dtype=np.int64)])
+            return np.concatenate([tris[~vis], new])
+        pinch = np.isin(tris, uu[cnt > 1]).any(axis=1) & ~vis & (height > -thr)
+        if not pinch.any():
+            break
+        vis |= pinch
+    raise ValueError(f"convex hull: the horizon of point {p} is not a simple loop (degenerate input)")
+
 
 def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return (vertices (h, 3) float64, triangles (t, 3) int64), outward oriented."""
+    """Return (vertices (h, 3) float64, triangles (t, 3) int64), outward oriented, such that
+    no input point lies beyond any face by more than roundoff (``OUTSIDE_RTOL``, see above).
+
+    Vertices are input points, bit for bit.
+    """
     import manifold3d
 
     pts = np.ascontiguousarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must be (n, 3), got {pts.shape}")
     if len(pts) < 4:
         return pts[:0], np.empty((0, 3), dtype=np.int64)
     mesh = manifold3d.Manifold.hull_points(pts).to_mesh64()
     verts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
     tris = np.asarray(mesh.tri_verts, dtype=np.int64)
-    return verts, tris
+    if len(tris) == 0:
+        return verts[:0], tris
+    # determinants about the box centre, so that coordinates far from 0 cost no precision
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    rtol = OUTSIDE_RTOL * float(np.linalg.norm(hi - lo))
+    q = pts - centre
+    hv = verts - centre
+    cand = np.flatnonzero(_beyond(q, *_face_planes(hv, tris, rtol)))
+    if len(cand) == 0:
+        return verts, tris
+    # insert the missed points one at a time (a few dozen on real meshes); each stays a vertex
+    exact = np.concatenate([verts, pts[cand]])  # original coordinates, bit for bit
+    hv = np.concatenate([hv, q[cand]])
+    cand = len(verts) + np.arange(len(cand))
+    while True:
+        n, nd, thr = _face_planes(hv, tris, rtol)
+        h = hv[cand] @ n.T - nd
+        out = (h > thr).any(axis=1)
+        cand, h = cand[out], h[out]
+        if len(cand) == 0:
+            break
+        # farthest first (distance over the face's plane), the usual robust order
+        i = int(np.argmax((h / np.linalg.norm(n, axis=1)).max(axis=1)))
+        tris = _insert(hv, tris, int(cand[i]), h[i], thr)
+        cand = np.delete(cand, i)
+    # QuickHull vertices that an insertion buried (now inside) are dropped
+    used = np.unique(tris)
+    remap = np.full(len(hv), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return exact[used], remap[tris]
 
 
 def closed_volume(verts: np.ndarray, tris: np.ndarray) -> float:
-    """Volume enclosed by an outward-oriented closed triangle mesh (divergence theorem)."""
+    """Volume enclosed by an outward-oriented closed triangle mesh (divergence theorem),
+    taken about the first vertex to avoid cancellation far from the origin."""
     if len(tris) == 0:
         return 0.0
-    p = verts[tris]
+    p = verts[tris] - verts[tris[0, 0]]
     return float(np.einsum("ij,ij->i", np.cross(p[:, 0], p[:, 1]), p[:, 2]).sum() / 6.0)
