@@ -5,14 +5,23 @@ Every exterior triangle carries a label that traces it back to where it came fro
 ``b <= label < b + n_container`` is container face ``label - b`` (a hull plane or a box
 side, see ``Exterior.container_planes``). The labels travel through manifold3d as
 ``face_id``, which survives booleans and ``split_by_plane``.
+
+Overlapping tets. A mesh whose tets overlap (comb: two hexes folded in the source grid, so a
+reader-reoriented tet lies inside its neighbour) has no exterior of volume container minus
+``mesh.volume``: the sum of tet volumes counts the doubly covered space twice. The exterior
+here is the container minus the exact union of the tets, the only region imaginary cells can
+fill without overlapping the mesh. ``Exterior.overlap_volume`` (``mesh.volume`` minus that
+union) and ``Exterior.folded_pairs`` (the tets either side of each folded face) say where and
+by how much; the invariant that holds is ``volume == container_volume - solid_volume``.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .tetmesh import TetMesh
+from .tetmesh import FACE_VERTS, TetMesh
 
 EXTERIOR_KINDS = ("hull", "bbox")
 INTERNAL_LABEL = 1 << 50  # faces between tets that a union glues away; none should survive
@@ -26,6 +35,11 @@ class Exterior:
                       connected component (internal cavities are components too)
     container_planes: (h, 4) outward plane (unit n, d: n.x + d = 0) of each hull/box face
     n_boundary:       b, the number of mesh boundary triangles (label offset of the container)
+    solid_volume:     volume of the union of the tets (what the exterior is the complement of)
+    overlap_volume:   mesh_volume - solid_volume: space covered by more than one tet (0 for a
+                      valid mesh, up to roundoff)
+    folded_pairs:     (f, 2) tets on both sides of a face with both on the same side of it
+                      (see ``folded_faces``); empty for a valid mesh
     """
 
     kind: str
@@ -36,6 +50,9 @@ class Exterior:
     container_volume: float = 0.0
     mesh_volume: float = 0.0
     scale: float = 1.0  # bounding-box diagonal, the length unit of all tolerances
+    solid_volume: float = 0.0
+    overlap_volume: float = 0.0
+    folded_pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
 
     @property
     def is_empty(self) -> bool:
@@ -387,6 +404,25 @@ def _lookup(index, faces):
     return np.where(ks[pos] == k, order[pos], -2)
 
 
+def folded_faces(mesh: TetMesh) -> np.ndarray:
+    """(f, 2) tet pairs (t < u) sharing a face with both tets on the same side of it.
+
+    In a valid mesh the vertex of u opposite the shared face lies in front of t's outward
+    face; behind it, t and u overlap (a fold, e.g. an inverted tet the reader reoriented).
+    The determinant is 6 x vol(u) in magnitude, so its sign is never roundoff.
+    """
+    nb = mesh.neighbors
+    t, i = np.nonzero(nb >= 0)
+    u = nb[t, i]
+    j = np.argmax(nb[u] == t[:, None], axis=1)  # u's local index of the shared face
+    p = mesh.points
+    f = mesh.tets[t[:, None], FACE_VERTS[i]]
+    a = p[f[:, 0]]
+    det = np.einsum("ij,ij->i", np.cross(p[f[:, 1]] - a, p[f[:, 2]] - a), p[mesh.tets[u, j]] - a)
+    pairs = np.stack([t, u], axis=1)[(det < 0) & (t < u)]
+    return pairs.astype(np.int64).reshape(-1, 2)
+
+
 def mesh_solid(mesh: TetMesh, max_rounds: int = 6):
     """The mesh's solid as a manifold3d Manifold whose faces carry boundary-triangle labels.
 
@@ -429,8 +465,6 @@ def mesh_solid(mesh: TetMesh, max_rounds: int = 6):
     parts = [] if man is None else [man]
     tets = mesh.tets[removed]
     if len(tets):
-        from .tetmesh import FACE_VERTS
-
         tf = tets[:, FACE_VERTS].reshape(-1, 3)  # outward faces of every removed tet
         tl = _lookup(index, tf)
         # one manifold for all removed tets (separate shells), then an exact union
@@ -447,7 +481,11 @@ def exterior_volume(mesh: TetMesh, exterior: str = "hull", min_volume_rtol: floa
     """Container (convex hull or bounding box of the mesh) minus the mesh's solid.
 
     Components with volume below ``min_volume_rtol`` times the container volume are
-    zero-volume artefacts of coplanar faces and are dropped.
+    zero-volume artefacts of coplanar faces and are dropped. The hull is exact
+    (``core.hull.convex_hull`` adds the points manifold3d's QuickHull leaves outside), so
+    the solid lies inside it and ``volume == container_volume - solid_volume`` to roundoff.
+    Where tets overlap, ``solid_volume < mesh.volume``: a ``RuntimeWarning`` names the
+    folded tets and the overlap (see the module docstring for why this is not hidden).
     """
     import manifold3d
 
@@ -473,17 +511,27 @@ def exterior_volume(mesh: TetMesh, exterior: str = "hull", min_volume_rtol: floa
     ext = container - solid
     if ext.status() != manifold3d.Error.NoError:
         raise ValueError(f"manifold3d failed on the exterior boolean ({ext.status().name})")
-    cvol = container.volume()
+    cvol = float(container.volume())
     pieces = group_shells(ext, -1, min_volume_rtol * cvol)
     volume = float(sum(surface_volume(v, t) for v, t, _ in pieces))
-    # against the solid's own volume: overlapping (folded) tets make mesh.volume larger
-    expected = float(cvol) - float(solid.volume())
-    if abs(volume - expected) > 1e-7 * cvol:
+    svol = float(solid.volume())
+    if abs(volume - (cvol - svol)) > 1e-9 * cvol:
         raise ValueError(
-            f"exterior volume {volume:.12g} differs from container minus solid {expected:.12g}: the mesh "
+            f"exterior volume {volume:.12g} differs from container minus solid {cvol - svol:.12g}: the mesh "
             "boundary is probably pinched along an edge in a way manifold3d cannot represent"
+        )
+    folded = folded_faces(mesh)
+    overlap = float(mesh.volume) - svol
+    if len(folded) or overlap > 1e-9 * cvol:
+        ids = mesh.cell_ids[np.unique(folded)]
+        warnings.warn(
+            f"{mesh.source or 'mesh'}: tets overlap by {overlap:.6g} (relative {overlap / cvol:.2g} of the "
+            f"container); {len(folded)} folded face(s) between tets with file ids {ids[:12].tolist()}"
+            f"{' ...' if len(ids) > 12 else ''}; the exterior is the container minus their union",
+            RuntimeWarning, stacklevel=2,
         )
     return Exterior(
         kind=exterior, pieces=pieces, container_planes=planes, n_boundary=b, volume=volume,
-        container_volume=float(cvol), mesh_volume=mesh.volume, scale=scale,
+        container_volume=cvol, mesh_volume=mesh.volume, scale=scale,
+        solid_volume=svol, overlap_volume=overlap, folded_pairs=folded,
     )
