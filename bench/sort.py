@@ -22,14 +22,12 @@ approximate one), convex/nc and convex/plain (the convexification penalty).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the hand-made voxel convexification lives with the tests
 
 from tetra_convexify.core.baselines import centroid_order, mpvo_nc_order  # noqa: E402
 from tetra_convexify.core.mpvo import mpvo_order  # noqa: E402
@@ -105,7 +103,7 @@ def bench_one(target: int, n_views: int, conv_kind: str):
         mesh = make_sample("tunnel_block", size)
         conv = convexify(mesh, candidates=5, seed=0)
     else:
-        from test_sort import voxel_mesh_and_boxes
+        from tetra_convexify.sample_scenes.gen_grid import voxel_mesh_and_boxes
 
         mesh, conv = voxel_mesh_and_boxes(tunnel_keep(size))
     t0 = time.perf_counter()

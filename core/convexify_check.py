@@ -86,15 +86,34 @@ def _tri_areas(conv: Convexification) -> np.ndarray:
 
 def hull_defects(conv: Convexification, cells: np.ndarray) -> np.ndarray:
     """Hull volume minus cell volume per cell (0 for a convex cell). A loop over the few cells
-    the face-plane test flagged."""
-    import manifold3d
+    the face-plane test flagged; the exact hull (QuickHull alone drops points near a face)."""
+    from .hull import closed_volume, convex_hull
 
     defect = np.zeros(len(cells))
     for k, c in enumerate(cells):  # the flagged cells only
-        v = conv.verts[conv.cell_vert_offsets[c]:conv.cell_vert_offsets[c + 1]]
-        hull = manifold3d.Manifold.hull_points(np.ascontiguousarray(v, dtype=np.float64))
-        defect[k] = (0.0 if hull.is_empty() else hull.volume()) - conv.cell_volume[c]
+        hv, ht = convex_hull(conv.cell_verts(c))
+        defect[k] = (closed_volume(hv, ht) if len(ht) else 0.0) - conv.cell_volume[c]
     return defect
+
+
+def overlap_volume(mesh) -> float:
+    """Space covered by more than one tet (a folded input mesh), from an exact union of the
+    tets around each folded face; 0 for a valid mesh. The exterior can only be the container
+    minus the union of the tets, so the volume sums are checked against that."""
+    import manifold3d
+
+    from .exterior import folded_faces
+
+    pairs = folded_faces(mesh)
+    if not len(pairs):
+        return 0.0
+    near = np.unique(pairs)
+    near = np.unique(np.concatenate([near, mesh.neighbors[near].ravel()]))
+    near = near[near >= 0]
+    tets = [manifold3d.Manifold.hull_points(np.ascontiguousarray(mesh.points[t], dtype=np.float64))
+            for t in mesh.tets[near]]  # a loop over the few tets around the folds
+    union = manifold3d.Manifold.batch_boolean(tets, manifold3d.OpType.Add)
+    return float(mesh.volumes[near].sum() - union.volume())
 
 
 def solid_violations(conv: Convexification, cells: np.ndarray, tol: float) -> np.ndarray:
@@ -123,7 +142,7 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     tol = gtol * scale
     n = conv.n_cells
     cvol = container_volume(mesh, conv.exterior_kind)
-    want = cvol - mesh.volume
+    want = cvol - (mesh.volume - overlap_volume(mesh))
 
     if n == 0:
         if want > rtol * cvol:

@@ -13,45 +13,11 @@ from tetra_convexify.core.order_check import check_order
 from tetra_convexify.core.seams import match_seams
 from tetra_convexify.core.sortgraph import SEAM, TET_TET, SortGraph, build_sort_graph, with_extra_interfaces
 from tetra_convexify.core.tetmesh import TetMesh
+from tetra_convexify.sample_scenes.gen_grid import voxel_mesh_and_boxes
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_oring_seam, make_pinwheel_bars, pinwheel_view
 
 
 # ---- hand-made test meshes with known convexifications ---------------------------
-def voxel_mesh_and_boxes(keep):
-    """Cube grid with holes, and its exact bounding-box convexification built by hand:
-    one imaginary box cell per removed voxel."""
-    keep = np.asarray(keep, dtype=bool)
-    mesh = make_cube_grid(keep.shape, keep=keep)
-    empty = ~keep
-    aux_id = np.full(keep.shape, -1)
-    aux_id[empty] = np.arange(int(empty.sum()))
-    vox = np.floor(mesh.centroids[mesh.boundary_tet]).astype(int)
-    nb = vox + np.rint(mesh.boundary_normals).astype(int)
-    inside = np.all((nb >= 0) & (nb < keep.shape), axis=1)
-    cell = np.full(len(nb), -1)
-    cell[inside] = aux_id[tuple(nb[inside].T)]
-    tri = np.flatnonzero(cell >= 0)
-    pairs, planes = [], []
-    for k in range(3):
-        a = empty.copy()
-        sl = [slice(None)] * 3
-        sl[k] = slice(0, -1)
-        sh = [slice(None)] * 3
-        sh[k] = slice(1, None)
-        both = np.argwhere(empty[tuple(sl)] & empty[tuple(sh)])
-        other = both.copy()
-        other[:, k] += 1
-        pairs.append(np.c_[aux_id[tuple(both.T)], aux_id[tuple(other.T)]])
-        pl = np.zeros((len(both), 4))
-        pl[:, k] = 1.0
-        pl[:, 3] = -(both[:, k] + 1.0)
-        planes.append(pl)
-        del a
-    conv = SimpleNamespace(n_cells=int(empty.sum()), contact_tri=tri, contact_cell=cell[tri],
-                           cut_pairs=np.concatenate(pairs), cut_planes=np.concatenate(planes))
-    return mesh, conv
-
-
 def notched_block():
     """5x4x4 voxels with a slot and a tunnel cut out: concave, genus 1."""
     keep = np.ones((5, 4, 4), dtype=bool)
