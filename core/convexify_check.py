@@ -116,12 +116,51 @@ def overlap_volume(mesh) -> float:
     return float(mesh.volumes[near].sum() - union.volume())
 
 
-def solid_violations(conv: Convexification, cells: np.ndarray, tol: float) -> np.ndarray:
-    """Vertices more than ``tol`` in front of a solid triangle's plane, per cell: the brute
-    force test on the cell's own triangles, where slivers (whose planes are noise) do not vote."""
-    from .cut_selection import convexity_violators
+def point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distance from each point p (n, 3) to the nearest of the triangles tri (t, 3, 3): the
+    closest point on each triangle by its Voronoi regions (Ericson), all pairs at once."""
+    a, b, c = (tri[None, :, i] for i in range(3))
+    q = p[:, None, :]
+    ab, ac, ap = b - a, c - a, q - a
+    d1, d2 = (ab * ap).sum(-1), (ac * ap).sum(-1)
+    bp, cp = q - b, q - c
+    d3, d4 = (ab * bp).sum(-1), (ac * bp).sum(-1)
+    d5, d6 = (ab * cp).sum(-1), (ac * cp).sum(-1)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    den = np.where(va + vb + vc == 0, 1.0, va + vb + vc)
+    inner = a + (vb / den)[..., None] * ab + (vc / den)[..., None] * ac
 
-    return np.array([len(convexity_violators(conv.cell_verts(c), conv.cell_triangles(c), tol)) for c in cells])
+    def on_edge(p0, e, num, dnm):
+        return p0 + np.clip(num / np.where(dnm == 0, 1.0, dnm), 0, 1)[..., None] * e
+
+    edges = [on_edge(a, ab, d1, d1 - d3), on_edge(a, ac, d2, d2 - d6), on_edge(b, c - b, d4 - d3, (d4 - d3) + (d5 - d6))]
+    best = np.min([np.linalg.norm(x - q, axis=-1) for x in edges], axis=0)
+    inside = (va >= 0) & (vb >= 0) & (vc >= 0)
+    best = np.where(inside, np.linalg.norm(inner - q, axis=-1), best)
+    return best.min(axis=1)
+
+
+def _samples(p: np.ndarray) -> np.ndarray:
+    """Vertices, edge midpoints and centroids of triangles p (t, 3, 3)."""
+    return np.concatenate([p.reshape(-1, 3), 0.5 * (p + p[:, [1, 2, 0]]).reshape(-1, 3), p.mean(axis=1)])
+
+
+def hull_depths(conv: Convexification, cells: np.ndarray) -> np.ndarray:
+    """How far a cell's surface and its convex hull's surface are apart, both ways, measured
+    at vertices, edge midpoints and triangle centroids (0 for a convex cell, whose surface is
+    its hull's): a dent shows from the cell's side, the missing corner of a flat L-shaped
+    sliver from the hull's side. A loop over the few flagged cells."""
+    from .hull import convex_hull
+
+    depth = np.zeros(len(cells))
+    for k, c in enumerate(cells):  # the flagged cells only
+        v, t = conv.cell_verts(c), conv.cell_triangles(c)
+        hv, ht = convex_hull(v)
+        if not len(ht):
+            continue  # flat: no interior to be non-convex about
+        depth[k] = max(point_triangle_distance(_samples(v[t]), hv[ht]).max(),
+                       point_triangle_distance(_samples(hv[ht]), v[t]).max())
+    return depth
 
 
 def container_volume(mesh, kind: str) -> float:
@@ -161,16 +200,18 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     dist = np.einsum("ij,ij->i", planes[fi, :3], verts[vi]) + planes[fi, 3]
     bad = dist > tol
     if bad.any():
-        # A face made of a few rounding slivers has a plane set by noise: a cell flagged by its
-        # face planes is not convex only if a vertex stands in front of a solid triangle of it,
-        # or its convex hull holds more than a tolerance-thin layer over its surface
+        # A face made of a few rounding slivers has a plane set by noise, and the plane of a
+        # tiny tilted triangle sweeps far past a dent a micron deep: a cell flagged by its
+        # face planes is not convex only if its surface reaches more than tol inside its hull,
+        # or its hull holds more than a tol-thin layer over its surface
         flagged = np.unique(conv.face_cell[fi[bad]])
         area = np.bincount(_rows(conv.cell_tri_offsets), weights=_tri_areas(conv), minlength=n)[flagged]
         defect = hull_defects(conv, flagged)
-        real = (solid_violations(conv, flagged, tol) > 0) | (defect > tol * area)
+        depth = hull_depths(conv, flagged)
+        real = (depth > tol) | (defect > tol * area)
         if real.any():
-            problems.append(f"{int(real.sum())} cells are not convex (a vertex {dist.max():.3g} in front of a "
-                            f"face plane, hull volume exceeding the cell's by up to {defect[real].max():.3g})")
+            problems.append(f"{int(real.sum())} cells are not convex (their surface up to {depth[real].max():.3g} "
+                            f"inside their hull, hull volume exceeding the cell's by up to {defect[real].max():.3g})")
     # planar: face loops lie on their planes and turn the way the normal says
     vec, area, f_of = _loop_geometry(conv)
     ld = np.einsum("ij,ij->i", planes[f_of, :3], verts[conv.face_loops]) + planes[f_of, 3]

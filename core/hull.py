@@ -153,7 +153,9 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if len(cand) == 0:
             break
         # farthest first (distance over the face's plane), the usual robust order
-        i = int(np.argmax((h / np.linalg.norm(n, axis=1)).max(axis=1)))
+        ln = np.linalg.norm(n, axis=1)
+        # a zero-area face (a flat or degenerate point set) has no direction to measure along
+        i = int(np.argmax(np.where(ln > 0, h / np.where(ln > 0, ln, 1.0), -np.inf).max(axis=1)))
         tris = _insert(hv, tris, int(cand[i]), h[i], thr)
         cand = np.delete(cand, i)
     # QuickHull vertices that an insertion buried (now inside) are dropped

@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from tetra_convexify.core.convexify_check import hull_defects, solid_violations
+from tetra_convexify.core.convexify_check import hull_defects, hull_depths, point_triangle_distance
 from tetra_convexify.core.exterior import surface_volume
 from tetra_convexify.core.merge_cells import cell_thickness, merge_thin_cells
 
@@ -67,7 +67,7 @@ def test_dust_slivers_are_dropped_and_thin_slivers_merged():
 
 def test_convexity_decider_of_an_l_prism_and_of_a_box():
     """The checker's second opinion on a flagged cell: an L-shaped prism of unit squares (volume
-    3, hull 3.5) has vertices in front of its inner walls; a box has neither defect."""
+    3, hull 3.5, its reflex edge 0.5 to 0.71 inside the hull); a box has neither defect."""
     ring = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
     l_verts = np.concatenate([np.column_stack([ring, np.zeros(6)]), np.column_stack([ring, np.ones(6)])])
     quads = [(0, 5, 4, 3, 2, 1), (6, 7, 8, 9, 10, 11)]  # bottom (outward -z) and top fans
@@ -84,5 +84,23 @@ def test_convexity_decider_of_an_l_prism_and_of_a_box():
                            cell_triangles=lambda c: [np.array(l_tris), b_tris][c])
     defect = hull_defects(conv, np.array([0, 1]))
     assert abs(defect[0] - 0.5) < 1e-12 and abs(defect[1]) < 1e-12
-    assert solid_violations(conv, np.array([0, 1]), 1e-9).tolist()[1] == 0
-    assert solid_violations(conv, np.array([0, 1]), 1e-9).tolist()[0] > 0
+    depth = hull_depths(conv, np.array([0, 1]))
+    assert abs(depth[0] - 0.5) < 1e-12  # the reflex edge's midpoint, half-way up the prism
+    assert depth[1] < 1e-12
+
+
+def test_point_triangle_distance_matches_dense_sampling():
+    rng = np.random.default_rng(0)
+    tri = rng.random((4, 3, 3))
+    p = rng.random((100, 3)) * 2 - 0.5
+    u = rng.random((40000, 2))
+    flip = u.sum(axis=1) > 1
+    u[flip] = 1 - u[flip]
+    e1, e2 = tri[:, None, 1] - tri[:, None, 0], tri[:, None, 2] - tri[:, None, 0]
+    s = tri[:, None, 0] + u[None, :, :1] * e1 + u[None, :, 1:] * e2
+    w = np.linspace(0, 1, 2001)[None, :, None]  # and the edges, where closest points often lie
+    s = np.concatenate([s] + [tri[:, None, i] + w * (tri[:, None, (i + 1) % 3] - tri[:, None, i]) for i in range(3)], axis=1)
+    brute = np.linalg.norm(p[:, None, None, :] - s[None], axis=-1).min(axis=(1, 2))
+    exact = point_triangle_distance(p, tri)
+    assert np.all(exact <= brute + 1e-12)  # never farther than a sampled point
+    assert np.all(brute - exact < 5e-3)  # and the samples get close to it
