@@ -35,7 +35,7 @@ def on_container(points: np.ndarray, faces: np.ndarray, container_planes: np.nda
     out = np.zeros(len(faces), dtype=bool)
     for j in range(len(container_planes)):  # loop over the few container planes
         d = np.abs(points[faces] @ container_planes[j, :3] + container_planes[j, 3]).max(axis=1)
-        out |= d <= 1e-9 * scale
+        out |= d <= 1e-12 * scale  # in the plane to rounding: 1e-8 inside is exterior left to fill
     return out
 
 

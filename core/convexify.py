@@ -2,9 +2,11 @@
 
 Pieces of the exterior are kept on a stack. A piece without reflex edges is a cell. Otherwise
 k random triangles bordering a reflex edge propose their planes; the plane crossing the fewest
-triangles (with a bonus for reflex edges lying in it) that cuts the piece into two non-empty
-parts, each with strictly fewer reflex edges, splits the piece with manifold3d; the
-connected components of both halves go back on the stack. Vertices within ``eps`` of the
+triangles (with a bonus for reflex edges lying in it, and after every plane that splits no
+reflex edge) that cuts the piece into two non-empty parts, each with strictly fewer reflex
+edges, splits the piece with manifold3d; the connected components of both halves go back
+on the stack. Slivers a cut leaves are kept and, with cells thinner than the tolerance,
+merged into a neighbour at the end (``merge_cells``). Vertices within ``eps`` of the
 plane are snapped onto it first. The reflex count falls strictly along every path of the
 split tree, so the loop ends.
 """
@@ -178,7 +180,8 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
     seed:          the same seed gives the same result
     progress:      optional callable(fraction, message); fraction = exterior volume done
     should_cancel: optional callable() -> bool; True raises ConvexifyCancelled
-    reflex_bonus:  subtract the number of reflex edges lying in a plane from its score
+    reflex_bonus:  our refinements of the score: reflex edges lying in a plane count
+                   against its crossings, and planes splitting a reflex edge rank last
                    (False: the paper's plain crossing count)
     max_elongation: split convex cells whose longest principal extent exceeds this many
                    times the next one (None: never; see ``elongation_plane``)
@@ -277,11 +280,10 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
         absorbed.append(inplane)
         n_cuts += 1
         stack.extend((kid, cnt, stall + 1 if stalled and cnt == n_reflex else stall) for kid, cnt in zip(kids, counts))
-    n_pieces = len(cells)
     cells, merged = merge_thin_cells(cells, tol, cut_base, slivers, should_cancel)
     seconds = time.perf_counter() - t0
     return build_convexification(
         mesh, ext, cells, cut_base=cut_base, n_cuts=n_cuts, seconds=seconds, candidates=k, seed=seed,
         rejected=rejected, stuck=stuck, tol=tol, cut_planes=np.array(cut_planes).reshape(-1, 4), absorbed=absorbed,
-        snap_tol=eps,
+        snap_tol=eps, merged=merged,
     )

@@ -252,7 +252,7 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     on_container = np.zeros(len(tri_area), dtype=bool)
     for j in range(len(cp)):  # loop over the few container planes
         d = np.abs(mesh.points[mesh.boundary_faces] @ cp[j, :3] + cp[j, 3]).max(axis=1)
-        on_container |= d <= 1e-9 * scale  # lying in the plane, not merely close to it
+        on_container |= d <= 1e-12 * scale  # lying in the plane (to rounding), not merely close to it
     # seam faces: an uncovered boundary triangle with solid in front of it (an unwelded
     # seam, the other side's triangles overlapping it) is inside, not on the surface
     seam = np.zeros(len(tri_area), dtype=bool)

@@ -33,9 +33,10 @@ def score_planes(verts: np.ndarray, tris: np.ndarray, planes: np.ndarray, eps: f
     """Score (k,) candidate planes (k, 4) on a piece; lower is better, inf = does not cut.
 
     score = triangles crossed by the plane - bonus, where the bonus counts reflex edges
-    lying in the plane (a plane through several reflex edges removes them all at once;
-    ``reflex_pts`` = (a, b) endpoints of the reflex edges, or None for the paper's
-    plain crossing count).
+    lying in the plane (a plane through several reflex edges removes them all at once),
+    and planes that split reflex edges come after all others, fewest split first
+    (``reflex_pts`` = (a, b) endpoints of the reflex edges, or None for the paper's plain
+    crossing count; bench/convexify.py --paper compares the two).
     """
     dist = verts @ planes[:, :3].T + planes[:, 3]  # (n, k)
     dt = dist[tris]  # (t, 3, k)
@@ -48,6 +49,10 @@ def score_planes(verts: np.ndarray, tris: np.ndarray, planes: np.ndarray, eps: f
         db = b @ planes[:, :3].T + planes[:, 3]
         in_plane = (np.abs(da) <= eps) & (np.abs(db) <= eps)
         score = score - in_plane.sum(axis=0)
+        # a plane through a reflex edge's interior leaves a reflex edge on each side, more
+        # work for later cuts: such planes rank after every plane that splits none
+        split = ((da > eps) & (db < -eps)) | ((da < -eps) & (db > eps))
+        score = score + (len(tris) + 1) * split.sum(axis=0)
     score[~cuts] = np.inf
     return score
 

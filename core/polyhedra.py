@@ -8,7 +8,7 @@ boundary triangle) has kind MIXED and several parts.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 
 import numpy as np
 
@@ -310,6 +310,7 @@ class Convexification:
     cuts: int = 0
     rejected_cuts: int = 0
     stuck_cells: int = 0   # pieces no cut could improve, kept as (nearly convex) cells
+    merged_cells: int = 0  # thin cells and slivers merged into a neighbour (merge_cells)
     seconds: float = 0.0
     exterior_volume: float = 0.0
     hull_volume: float = 0.0
@@ -341,6 +342,7 @@ class Convexification:
             "aux_cells": int(self.n_cells),
             "aux_faces_mean": round(self.faces_per_cell, 3),
             "cuts": int(self.cuts),
+            "merged_cells": int(self.merged_cells),
             "exterior": self.exterior_kind,
             "exterior_volume": float(self.exterior_volume),
             "hull_volume": float(self.hull_volume),
@@ -361,6 +363,8 @@ class Convexification:
         kw = {}
         for f in fields(cls):
             if f.name not in d:
+                if f.default is not MISSING:  # a scalar added later: results saved before lack it
+                    continue
                 raise KeyError(f"convexification array {f.name!r} is missing")
             v = np.asarray(d[f.name])
             if v.ndim == 0:
@@ -441,14 +445,15 @@ def face_face_overlap(verts, lo, loops, fa, fb, origin, u, w):
 
 
 def build_convexification(mesh, ext, cells, *, cut_base, n_cuts, seconds, candidates, seed, rejected, stuck, tol,
-                          cut_planes, absorbed, snap_tol=None):
+                          cut_planes, absorbed, snap_tol=None, merged=0):
     """Assemble the Convexification from the cells' labelled triangle meshes. ``snap_tol``:
     the distance within which the cutting loop snapped vertices onto a cutting plane."""
     if snap_tol is None:
         snap_tol = 1e-4 * tol
     b = ext.n_boundary
     scal = dict(
-        n_tets=mesh.n_tets, n_boundary=b, cuts=n_cuts, rejected_cuts=rejected, stuck_cells=stuck, seconds=seconds,
+        n_tets=mesh.n_tets, n_boundary=b, cuts=n_cuts, rejected_cuts=rejected, stuck_cells=stuck, merged_cells=merged,
+        seconds=seconds,
         exterior_volume=ext.volume, hull_volume=ext.container_volume, mesh_volume=mesh.volume,
         exterior_kind=ext.kind, candidates=candidates, seed=seed,
     )
