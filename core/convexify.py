@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from .cut_selection import convexity_violators, reflex_edges, score_planes
+from .hull import hull_gap
 from .merge_cells import merge_thin_cells
 from .exterior import Exterior, exterior_volume, from_manifold, group_shells, surface_volume, to_manifold, triangle_planes
 from .polyhedra import Convexification, build_convexification
@@ -26,6 +27,7 @@ REFLEX_RTOL = 1e-6   # reflex / coplanar tolerance, relative to the mesh diagona
 SNAP_RTOL = 1e-10    # vertices this close to a cutting plane are moved onto it
 MAX_STALL = 2        # cuts along one branch that may leave a piece's reflex count unchanged
 BRUTE_MAX_TRIS = 5000  # pieces up to this size get the brute-force convexity check
+HULL_GAP_MAX_TRIS = 600  # smaller pieces with violators ask their hull whether they are convex
 EXTRA_TRIES = 16     # candidates tried beyond the k sampled when none of those is accepted
 
 
@@ -102,7 +104,12 @@ def _measure(verts, tris, tol):
     # catches both; big pieces only get it when pinched (they are cut further anyway).
     if len(tris) > BRUTE_MAX_TRIS and len(np.unique(verts, axis=0)) == len(verts):
         return (0, 0)
-    return (0, len(convexity_violators(verts, tris, tol)))
+    bad = len(convexity_violators(verts, tris, tol))
+    # the plane of a small tilted triangle sweeps far past a dent a micron deep: what a cell
+    # needs is to lie within tol of its hull, which a few pieces do despite such planes
+    if bad and len(tris) <= HULL_GAP_MAX_TRIS and hull_gap(verts, tris, tol) <= tol:
+        return (0, 0)
+    return (0, bad)
 
 
 def _try_cut(piece, plane, eps, tol, n_reflex, cut_label, min_vol, radius, allow_equal=False):
@@ -153,6 +160,17 @@ def _try_cut(piece, plane, eps, tol, n_reflex, cut_label, min_vol, radius, allow
             continue
         return kids, counts, inplane, sf + sb
     return None
+
+
+def bisector_planes(verts, tris, t1, t2, normals) -> np.ndarray:
+    """(r, 4) planes through reflex edges (between triangles t1 and t2) bisecting their
+    dihedral angles: normal n1 - n2, through the edge's shared vertices."""
+    sh = (tris[t1, :, None] == tris[t2, None, :]).any(axis=2)
+    a = verts[tris[t1][sh].reshape(-1, 2)[:, 0]]
+    m = normals[t1] - normals[t2]
+    ln = np.linalg.norm(m, axis=1)
+    m = m / np.where(ln > 0, ln, 1.0)[:, None]
+    return np.column_stack([m, -np.einsum("ij,ij->i", m, a)])[ln > 1e-12]
 
 
 def elongation_plane(verts: np.ndarray, max_elongation: float):
@@ -257,6 +275,18 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
                 if result is not None:
                     break
                 rejected += 1
+        chosen = planes[tri] if result is not None else None
+        if result is None and refl.any():
+            # no triangle plane helps: the plane bisecting a reflex edge's dihedral angle
+            # leaves both sides convex at that edge (a fallback beyond the paper)
+            bis = bisector_planes(verts, tris, t1[refl], t2[refl], n)
+            sc = score_planes(verts, tris, bis, eps, (ra, rb) if reflex_bonus else None)
+            for j in np.argsort(sc, kind="stable")[np.isfinite(np.sort(sc, kind="stable"))][:EXTRA_TRIES]:
+                result = _try_cut(piece, bis[j], eps, tol, n_reflex, cut_base + 2 * n_cuts, min_vol, radius)
+                if result is not None:
+                    chosen = bis[j]
+                    break
+                rejected += 1
         stalled = False
         if result is None and stall < MAX_STALL:
             # no cut removes a reflex edge from both sides: accept one that adds none, a
@@ -266,6 +296,7 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
                                   allow_equal=True)
                 if result is not None:
                     stalled = True
+                    chosen = planes[tri]
                     break
         if result is None:
             # no plane helps (a sliver whose reflex edges sit at the tolerance): keep it as
@@ -276,7 +307,7 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
             continue
         kids, counts, inplane, bits = result
         slivers.extend(bits)
-        cut_planes.append(planes[tri])
+        cut_planes.append(chosen)
         absorbed.append(inplane)
         n_cuts += 1
         stack.extend((kid, cnt, stall + 1 if stalled and cnt == n_reflex else stall) for kid, cnt in zip(kids, counts))

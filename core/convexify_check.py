@@ -116,51 +116,11 @@ def overlap_volume(mesh) -> float:
     return float(mesh.volumes[near].sum() - union.volume())
 
 
-def point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """Distance from each point p (n, 3) to the nearest of the triangles tri (t, 3, 3): the
-    closest point on each triangle by its Voronoi regions (Ericson), all pairs at once."""
-    a, b, c = (tri[None, :, i] for i in range(3))
-    q = p[:, None, :]
-    ab, ac, ap = b - a, c - a, q - a
-    d1, d2 = (ab * ap).sum(-1), (ac * ap).sum(-1)
-    bp, cp = q - b, q - c
-    d3, d4 = (ab * bp).sum(-1), (ac * bp).sum(-1)
-    d5, d6 = (ab * cp).sum(-1), (ac * cp).sum(-1)
-    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
-    den = np.where(va + vb + vc == 0, 1.0, va + vb + vc)
-    inner = a + (vb / den)[..., None] * ab + (vc / den)[..., None] * ac
-
-    def on_edge(p0, e, num, dnm):
-        return p0 + np.clip(num / np.where(dnm == 0, 1.0, dnm), 0, 1)[..., None] * e
-
-    edges = [on_edge(a, ab, d1, d1 - d3), on_edge(a, ac, d2, d2 - d6), on_edge(b, c - b, d4 - d3, (d4 - d3) + (d5 - d6))]
-    best = np.min([np.linalg.norm(x - q, axis=-1) for x in edges], axis=0)
-    inside = (va >= 0) & (vb >= 0) & (vc >= 0)
-    best = np.where(inside, np.linalg.norm(inner - q, axis=-1), best)
-    return best.min(axis=1)
-
-
-def _samples(p: np.ndarray) -> np.ndarray:
-    """Vertices, edge midpoints and centroids of triangles p (t, 3, 3)."""
-    return np.concatenate([p.reshape(-1, 3), 0.5 * (p + p[:, [1, 2, 0]]).reshape(-1, 3), p.mean(axis=1)])
-
-
 def hull_depths(conv: Convexification, cells: np.ndarray) -> np.ndarray:
-    """How far a cell's surface and its convex hull's surface are apart, both ways, measured
-    at vertices, edge midpoints and triangle centroids (0 for a convex cell, whose surface is
-    its hull's): a dent shows from the cell's side, the missing corner of a flat L-shaped
-    sliver from the hull's side. A loop over the few flagged cells."""
-    from .hull import convex_hull
+    """``hull_gap`` of each of the given cells (a loop over the few flagged cells)."""
+    from .hull import hull_gap
 
-    depth = np.zeros(len(cells))
-    for k, c in enumerate(cells):  # the flagged cells only
-        v, t = conv.cell_verts(c), conv.cell_triangles(c)
-        hv, ht = convex_hull(v)
-        if not len(ht):
-            continue  # flat: no interior to be non-convex about
-        depth[k] = max(point_triangle_distance(_samples(v[t]), hv[ht]).max(),
-                       point_triangle_distance(_samples(hv[ht]), v[t]).max())
-    return depth
+    return np.array([hull_gap(conv.cell_verts(c), conv.cell_triangles(c)) for c in cells])
 
 
 def container_volume(mesh, kind: str) -> float:

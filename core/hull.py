@@ -172,3 +172,67 @@ def closed_volume(verts: np.ndarray, tris: np.ndarray) -> float:
         return 0.0
     p = verts[tris] - verts[tris[0, 0]]
     return float(np.einsum("ij,ij->i", np.cross(p[:, 0], p[:, 1]), p[:, 2]).sum() / 6.0)
+
+
+def point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distance from each point p (n, 3) to the nearest of the triangles tri (t, 3, 3): the
+    closest point on each triangle by its Voronoi regions (Ericson), all pairs at once."""
+    a, b, c = (tri[None, :, i] for i in range(3))
+    q = p[:, None, :]
+    ab, ac, ap = b - a, c - a, q - a
+    d1, d2 = (ab * ap).sum(-1), (ac * ap).sum(-1)
+    bp, cp = q - b, q - c
+    d3, d4 = (ab * bp).sum(-1), (ac * bp).sum(-1)
+    d5, d6 = (ab * cp).sum(-1), (ac * cp).sum(-1)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    den = np.where(va + vb + vc == 0, 1.0, va + vb + vc)
+    inner = a + (vb / den)[..., None] * ab + (vc / den)[..., None] * ac
+
+    def on_edge(p0, e, num, dnm):
+        return p0 + np.clip(num / np.where(dnm == 0, 1.0, dnm), 0, 1)[..., None] * e
+
+    edges = [on_edge(a, ab, d1, d1 - d3), on_edge(a, ac, d2, d2 - d6), on_edge(b, c - b, d4 - d3, (d4 - d3) + (d5 - d6))]
+    best = np.min([np.linalg.norm(x - q, axis=-1) for x in edges], axis=0)
+    inside = (va >= 0) & (vb >= 0) & (vc >= 0)
+    best = np.where(inside, np.linalg.norm(inner - q, axis=-1), best)
+    return best.min(axis=1)
+
+
+def _samples(p: np.ndarray) -> np.ndarray:
+    """Vertices, edge midpoints and centroids of triangles p (t, 3, 3)."""
+    return np.concatenate([p.reshape(-1, 3), 0.5 * (p + p[:, [1, 2, 0]]).reshape(-1, 3), p.mean(axis=1)])
+
+
+def _samples(p: np.ndarray) -> np.ndarray:
+    """Vertices, edge midpoints and centroids of triangles p (t, 3, 3)."""
+    return np.concatenate([p.reshape(-1, 3), 0.5 * (p + p[:, [1, 2, 0]]).reshape(-1, 3), p.mean(axis=1)])
+
+
+def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) -> float:
+    """How far a closed surface and its convex hull's surface are apart, both ways, measured
+    at vertices, edge midpoints and triangle centroids: 0 for a convex surface (it is its
+    hull's); a dent shows from the surface's side, the missing corner of a flat L-shaped
+    sliver from the hull's side. Unlike the planes of its triangles, which a dent a micron
+    deep can tilt far off, this measures how non-convex the shape is. With ``limit``, stops
+    as soon as the gap is known to exceed it."""
+    from .exterior import sliver_mask, triangle_planes
+
+    hv, ht = convex_hull(verts)
+    if not len(ht):
+        return 0.0  # flat: no interior to be non-convex about
+    # inside a convex polytope the nearest boundary point lies on the nearest facet plane
+    n, d, _ = triangle_planes(hv, ht)
+    solid = ~sliver_mask(hv, ht, 1e-9 * float(np.ptp(hv, axis=0).max()))
+    p, q = verts[tris], hv[ht]
+    pts = _samples(p)
+    gap = 0.0
+    for s in range(0, len(pts), 4096):  # chunks bound the memory
+        gap = max(gap, float((-(pts[s:s + 4096] @ n[solid].T + d[solid])).min(axis=1).max()))
+    if limit is not None and gap > limit:
+        return gap
+    hs = _samples(q)
+    for s in range(0, len(hs), 256):
+        gap = max(gap, float(point_triangle_distance(hs[s:s + 256], p).max()))
+        if limit is not None and gap > limit:
+            break
+    return gap

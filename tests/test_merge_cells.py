@@ -4,7 +4,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from tetra_convexify.core.convexify_check import hull_defects, hull_depths, point_triangle_distance
+from tetra_convexify.core.convexify_check import hull_defects, hull_depths
+from tetra_convexify.core.hull import point_triangle_distance
 from tetra_convexify.core.exterior import surface_volume
 from tetra_convexify.core.merge_cells import cell_thickness, merge_thin_cells
 
