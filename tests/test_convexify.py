@@ -401,3 +401,24 @@ def test_cut_interfaces_of_a_face_spanning_two_nearly_coplanar_cuts():
     f = a_top[0]
     parts = conv.part_area[conv.part_offsets[f]:conv.part_offsets[f + 1]].sum()
     assert parts == pytest.approx(conv.face_area[f], rel=1e-9)
+
+
+def test_bisector_plane_of_a_reflex_edge_leaves_both_sides_convex_there():
+    """The fallback plane through a reflex edge halves its dihedral angle: for an L-shaped
+    prism (inner corner at x = y = 1) it is the plane x = y, and both halves are convex."""
+    from tetra_convexify.core.convexify import bisector_planes
+    from tetra_convexify.core.cut_selection import reflex_edges
+    from tetra_convexify.core.exterior import triangle_planes
+
+    ring = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
+    v = np.concatenate([np.column_stack([ring, np.zeros(6)]), np.column_stack([ring, np.ones(6)])])
+    t = [[0, i + 1, i] for i in (4, 3, 2, 1)] + [[6, 6 + i, 6 + i + 1] for i in (1, 2, 3, 4)]
+    for i in range(6):
+        j = (i + 1) % 6
+        t += [[i, j, j + 6], [i, j + 6, i + 6]]
+    t = np.array(t)
+    t1, t2, refl = reflex_edges(v, t, 1e-9)
+    assert refl.sum() == 1  # the inner vertical edge
+    plane = bisector_planes(v, t, t1[refl], t2[refl], triangle_planes(v, t)[0])[0]
+    n = plane[:3] * np.sign(plane[0])
+    assert np.allclose(n, [1 / np.sqrt(2), -1 / np.sqrt(2), 0]) and abs(plane[:3] @ [1, 1, 0.5] + plane[3]) < 1e-12
