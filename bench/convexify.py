@@ -111,7 +111,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     ks = [20] if a.quick else [int(x) for x in a.ks.split(",")]
     if a.scaling_only:
-        scaling([8, 12, 16, 24, 32])
+        scaling([8, 12, 16, 24, 32, 44, 56])
         return
     size = 2 if a.quick else 3
     for name in ([] if a.no_samples else SAMPLES):
@@ -133,7 +133,7 @@ def main(argv=None):
             continue
         run(load_real(name), name, ks, check=a.check, paper=a.paper)
     if not a.no_scaling and not a.quick:
-        scaling([8, 12, 16, 24, 32])
+        scaling([8, 12, 16, 24, 32, 44, 56])
 
 
 if __name__ == "__main__":

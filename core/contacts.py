@@ -6,8 +6,9 @@ snapped onto it): manifold3d may then label that part as the cut, and rounding d
 thinner than the snapping tolerance is dropped between t and the cell beyond it. Only
 those triangles, the ones their labelled pieces leave short, get a geometric fill: the
 cut-labelled triangles of cells facing t, in a cutting plane that holds t up to the
-snapping, measured in that plane. Filling only what the labels leave short keeps a cell
-that lies a hair beyond a thin wedge cell on t from being credited with t as well.
+snapping, measured in that plane, less what labelled pieces of t cover beneath them.
+Filling only what the labels leave uncovered keeps a cell that lies a hair beyond a thin
+wedge cell on t from being credited with t as well.
 """
 from __future__ import annotations
 
@@ -95,6 +96,18 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     from .polyhedra import convex_overlap_area
 
     ov = convex_overlap_area(_in_plane(tp, org, u, w), _in_plane(bp, org, u, w))
+    # minus what labelled pieces of t already cover under it: a thin cell lying on t
+    # between it and this cut triangle must not give t a second layer
+    lab = np.flatnonzero(bm)
+    lab = lab[np.argsort(labels[lab], kind="stable")]
+    lo_ = np.searchsorted(labels[lab], bt)
+    cnt = np.searchsorted(labels[lab], bt, side="right") - lo_
+    r2 = np.repeat(np.arange(len(row)), cnt)
+    lam = lab[np.repeat(lo_, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))]
+    if len(r2):
+        o2, u2, w2 = org[r2], u[r2], w[r2]
+        under = convex_overlap_area(_in_plane(tp[r2], o2, u2, w2), _in_plane(verts[tris[lam]], o2, u2, w2))
+        ov = np.maximum(ov - np.bincount(r2, weights=under, minlength=len(row)), 0.0)
     fill_key = np.stack([tri_face[tau], bt], axis=1)
     allk = np.concatenate([key, fill_key])
     alla = np.concatenate([area, ov])

@@ -3,6 +3,7 @@ and no exterior volume is ever dropped; the checker's convexity decider measures
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from tetra_convexify.core.convexify_check import hull_defects, hull_depths
 from tetra_convexify.core.hull import point_triangle_distance
@@ -105,3 +106,28 @@ def test_point_triangle_distance_matches_dense_sampling():
     exact = point_triangle_distance(p, tri)
     assert np.all(exact <= brute + 1e-12)  # never farther than a sampled point
     assert np.all(brute - exact < 5e-3)  # and the samples get close to it
+
+
+def test_contact_fill_covers_only_what_labelled_pieces_leave():
+    """Boundary triangle t (z = 0, facing +z) of one tet: a thin cell W lies on a quarter of it
+    (its piece labelled t), the rest of t lost its label, and cell X lies a hair above
+    all of t on cut 0. X is credited with the three quarters W does not cover: t is covered
+    exactly once, not once plus W's quarter again."""
+    from tetra_convexify.core.contacts import boundary_contacts
+    from tetra_convexify.core.tetmesh import TetMesh
+
+    mesh = TetMesh(np.array([[0.0, 0, 0], [0, 2, 0], [2, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2, 3]]))  # positive
+    t = int(np.flatnonzero(mesh.boundary_normals[:, 2] > 0.99)[0])
+    b, h = len(mesh.boundary_faces), 1e-12
+    cut_base = b + 1
+    verts = np.array([
+        [0, 0, 0], [1, 0, 0], [0, 1, 0],           # W's bottom: a quarter of t, labelled t
+        [0, 0, h], [1, 0, h], [0, 1, h],           # W's top on cut 0 (faces away from t)
+        [0, 0, h], [2, 0, h], [0, 2, h],           # X's bottom on cut 0, over all of t
+    ], dtype=float)
+    tris = np.array([[0, 2, 1], [3, 4, 5], [6, 8, 7]])  # outward: down, up, down
+    labels = np.array([t, cut_base, cut_base + 1])
+    key, area = boundary_contacts(mesh, verts, tris, labels, np.arange(3), b, cut_base,
+                                  np.array([[0.0, 0, 1, -h]]), np.array([[0.0, 0, 1, -100.0]]), 3.0, 1e-10)
+    got = {int(f): a for (f, tt), a in zip(key, area) if tt == t}
+    assert got == pytest.approx({0: 0.5, 2: 1.5}, rel=1e-12)
