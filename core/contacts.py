@@ -31,6 +31,28 @@ def _in_plane(q: np.ndarray, org, u, w) -> np.ndarray:
     return np.stack([np.einsum("rkj,rj->rk", rel, u), np.einsum("rkj,rj->rk", rel, w)], axis=-1)
 
 
+def parallel_pairs(na: np.ndarray, nb: np.ndarray, h: float):
+    """Index pairs (i, j) of unit vectors na[i], nb[j] in the same or neighbouring cells of a
+    grid of spacing h over [-1, 1]^3: every pair closer than h (and some farther)."""
+    m = int(np.ceil(2 / h)) + 4
+
+    def code(v, off=(0, 0, 0)):
+        k = np.floor(v / h).astype(np.int64) + m // 2 + np.asarray(off)
+        return (k[:, 0] * m + k[:, 1]) * m + k[:, 2]
+
+    cb = code(nb)
+    ob = np.argsort(cb, kind="stable")
+    cb = cb[ob]
+    ii, jj = [], []
+    for off in np.ndindex(3, 3, 3):  # the 27 neighbouring cells
+        c = code(na, np.array(off) - 1)
+        lo = np.searchsorted(cb, c)
+        cnt = np.searchsorted(cb, c, side="right") - lo
+        ii.append(np.repeat(np.arange(len(na)), cnt))
+        jj.append(ob[np.repeat(lo, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))])
+    return np.concatenate(ii), np.concatenate(jj)
+
+
 def on_container(points: np.ndarray, faces: np.ndarray, container_planes: np.ndarray, scale: float) -> np.ndarray:
     """Boundary triangles lying in a container plane (nothing of the exterior is beyond them)."""
     out = np.zeros(len(faces), dtype=bool)
@@ -49,7 +71,7 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     ``cut_planes[id]``); snap_tol: how far the cutting loop moved vertices onto a plane.
     """
     b = n_boundary
-    tarea = triangle_planes(verts, tris)[2]
+    tn_all, _, tarea = triangle_planes(verts, tris)
     bm = labels < b
     key, inv = np.unique(np.stack([tri_face[bm], labels[bm]], axis=1), axis=0, return_inverse=True)
     key = key.reshape(-1, 2)
@@ -62,34 +84,45 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     cm = (labels >= cut_base) & (labels < cut_base + 2 * len(cut_planes))
     if not len(short) or not cm.any():
         return key, area
-    # cutting planes holding a short triangle: every corner within the snaps (chunked pairs)
+    # cutting planes holding a short triangle, every corner within the snaps: such a plane is
+    # parallel to it, so only pairs of nearly parallel normals are measured
     pairs_t, pairs_k = [], []
-    step = max(1, 2_000_000 // max(len(cut_planes), 1))
-    for s in range(0, len(short), step):  # chunks of short triangles
-        q = p[short[s:s + step]]  # (c, 3, 3)
-        dist = np.abs(np.einsum("ckj,pj->ckp", q, cut_planes[:, :3]) + cut_planes[:, 3]).max(axis=1)
-        i, k = np.nonzero(dist <= 4 * snap_tol)
-        pairs_t.append(short[s:s + step][i])
-        pairs_k.append(k)
+    bn = mesh.boundary_normals[short]
+    for sign in (1.0, -1.0):  # a cut's normal may point either way
+        i, k = parallel_pairs(bn, sign * cut_planes[:, :3], 1e-3)
+        dist = np.abs(np.einsum("ckj,cj->ck", p[short[i]], cut_planes[k, :3]) + cut_planes[k, 3:4]).max(axis=1)
+        ok = dist <= 4 * snap_tol
+        pairs_t.append(short[i[ok]])
+        pairs_k.append(k[ok])
     pt, pk = np.concatenate(pairs_t), np.concatenate(pairs_k)
     if not len(pt):
         return key, area
     # their cut-labelled cell triangles that face the boundary triangle and meet its box
+    # (normals and boxes once per triangle; the pairs only index them, in chunks)
     ctri = np.flatnonzero(cm)
+    ctri = ctri[np.einsum("ij,ij->i", tn_all[ctri], tn_all[ctri]) > 0.5]  # skip degenerate ones
     cid = (labels[ctri] - cut_base) // 2
     o = np.argsort(cid, kind="stable")
     ctri, cid = ctri[o], cid[o]
     lo = np.searchsorted(cid, pk)
     cnt = np.searchsorted(cid, pk, side="right") - lo
-    row = np.repeat(np.arange(len(pt)), cnt)
-    tau = ctri[np.repeat(lo, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))]
-    tn = triangle_planes(verts, tris[tau])[0]
+    tlo, thi = verts[tris].min(axis=1), verts[tris].max(axis=1)
+    blo, bhi = p.min(axis=1), p.max(axis=1)
+    keep_r, keep_t = [], []
+    bounds = np.r_[0, np.cumsum(cnt)]
+    starts = np.r_[0, np.flatnonzero(np.diff(bounds[1:] // 4_000_000)) + 1, len(pt)]
+    for s0, s1 in zip(starts[:-1], starts[1:]):  # chunks of pairs bound the memory
+        c = cnt[s0:s1]
+        r = np.repeat(np.arange(s0, s1), c)
+        tau = ctri[np.repeat(lo[s0:s1], c) + (np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c))]
+        bt = pt[r]
+        ok = (np.einsum("ij,ij->i", tn_all[tau], mesh.boundary_normals[bt]) < -1 + 1e-6) & np.all(
+            np.minimum(thi[tau], bhi[bt]) - np.maximum(tlo[tau], blo[bt]) >= -4 * snap_tol, axis=1)
+        keep_r.append(r[ok])
+        keep_t.append(tau[ok])
+    row, tau = np.concatenate(keep_r), np.concatenate(keep_t)
     bt = pt[row]
     tp, bp = verts[tris[tau]], p[bt]
-    ok = (np.einsum("ij,ij->i", tn, mesh.boundary_normals[bt]) < -1 + 1e-6) & np.all(
-        np.minimum(tp.max(axis=1), bp.max(axis=1)) - np.maximum(tp.min(axis=1), bp.min(axis=1)) >= -4 * snap_tol,
-        axis=1)
-    row, tau, bt, tp, bp = row[ok], tau[ok], bt[ok], tp[ok], bp[ok]
     if not len(row):
         return key, area
     org, u, w = _plane_frame(cut_planes[pk[row]])

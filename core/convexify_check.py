@@ -91,7 +91,11 @@ def hull_defects(conv: Convexification, cells: np.ndarray) -> np.ndarray:
 
     defect = np.zeros(len(cells))
     for k, c in enumerate(cells):  # the flagged cells only
-        hv, ht = convex_hull(conv.cell_verts(c))
+        try:
+            hv, ht = convex_hull(conv.cell_verts(c))
+        except ValueError:
+            defect[k] = np.inf  # no exact hull of this degenerate cell: reported, not passed
+            continue
         defect[k] = (closed_volume(hv, ht) if len(ht) else 0.0) - conv.cell_volume[c]
     return defect
 

@@ -217,7 +217,10 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
     as soon as the gap is known to exceed it."""
     from .exterior import sliver_mask, triangle_planes
 
-    hv, ht = convex_hull(verts)
+    try:
+        hv, ht = convex_hull(verts)
+    except ValueError:
+        return float("inf")  # no exact hull of this (degenerate) point set: not known convex
     if not len(ht):
         return 0.0  # flat: no interior to be non-convex about
     # inside a convex polytope the nearest boundary point lies on the nearest facet plane
