@@ -249,11 +249,30 @@ def winding_number(verts: np.ndarray, tris: np.ndarray, p: np.ndarray) -> float:
     return float(np.arctan2(num, den).sum() / (2 * np.pi))
 
 
+def split_shells(verts: np.ndarray, tris: np.ndarray, labels: np.ndarray) -> list:
+    """The vertex-connected shells of a triangle mesh as (verts, tris, labels) each, what
+    manifold3d's decompose gives, found in one vectorised pass (decompose copies the whole
+    mesh per shell: quadratic on an exterior of thousands of pits)."""
+    if len(tris) == 0:
+        return []
+    comp = connected_components(len(verts), np.concatenate([tris[:, 0], tris[:, 1]]),
+                                np.concatenate([tris[:, 1], tris[:, 2]]))
+    tc = comp[tris[:, 0]]
+    order = np.argsort(tc, kind="stable")
+    bounds = np.flatnonzero(np.r_[True, tc[order][1:] != tc[order][:-1], True])
+    out = []
+    for s0, s1 in zip(bounds[:-1], bounds[1:]):  # a loop over shells, each sliced once
+        sel = order[s0:s1]
+        vid, t = np.unique(tris[sel], return_inverse=True)
+        out.append((verts[vid], t.reshape(-1, 3).astype(np.int64), labels[sel]))
+    return out
+
+
 def group_shells(man, new_label: int, min_vol: float):
     """Connected pieces of a manifold as (verts, tris, labels). ``decompose`` returns every
     closed shell on its own; a shell of negative volume is a hole (an island of the mesh
     touching the rest only at a point or nowhere) and is merged into the shell around it."""
-    shells = [from_manifold(c, new_label) for c in man.decompose()]
+    shells = split_shells(*from_manifold(man, new_label))
     vols = [surface_volume(v, t) for v, t, _ in shells]
     outer = [i for i, vol in enumerate(vols) if vol > 0]
     groups = {i: [shells[i]] for i in outer}
@@ -470,8 +489,9 @@ def mesh_solid(mesh: TetMesh, max_rounds: int = 6):
         # one manifold for all removed tets (separate shells), then an exact union
         verts = mesh.points[tets].reshape(-1, 3)
         tri = (np.arange(len(tets))[:, None, None] * 4 + FACE_VERTS[None]).reshape(-1, 3)
-        shells = to_manifold(verts, tri, np.where(tl >= 0, tl, INTERNAL_LABEL))
-        parts.extend(shells.decompose())
+        lab = np.where(tl >= 0, tl, INTERNAL_LABEL).reshape(-1, 4)
+        # one manifold per tet (decompose of a manifold holding them all copies it per shell)
+        parts.extend(to_manifold(verts[4 * i:4 * i + 4], FACE_VERTS, lab[i]) for i in range(len(tets)))
     solid = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
     return solid
 
