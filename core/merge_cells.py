@@ -1,4 +1,4 @@
-"""Merging thin imaginary cells into a neighbour (a refinement beyond the paper).
+"""Merging thin imaginary cells and slivers into a neighbour (a refinement beyond the paper).
 
 Real meshes carry float32 coordinates: the triangles of one flat CAD face are coplanar only to
 about 1e-8. A cut through one of them passes a hair above or below its neighbours and leaves
@@ -34,16 +34,33 @@ def is_convex_within(verts: np.ndarray, tris: np.ndarray, tol: float) -> bool:
     return len(convexity_violators(verts, tris, tol)) == 0
 
 
-def _boxes(cells):
-    lo = np.array([c[0].min(axis=0) for c in cells])
-    hi = np.array([c[0].max(axis=0) for c in cells])
-    return lo, hi
+def _cell_measures(cells, cut_base):
+    """Thickness, volume, box and cut ids of every cell, over all cells' arrays at once;
+    cut ids each cell has faces on (the cell across a cut face shares the id)."""
+    nv = np.array([len(c[0]) for c in cells])
+    nt = np.array([len(c[1]) for c in cells])
+    vo = np.concatenate([[0], np.cumsum(nv)])
+    verts = np.concatenate([c[0] for c in cells])
+    tris = np.concatenate([c[1] for c in cells]) + np.repeat(vo[:-1], nt)[:, None]
+    labels = np.concatenate([c[2] for c in cells])
+    t_cell = np.repeat(np.arange(len(cells)), nt)
+    # volumes about each cell's first vertex (no cancellation far from the origin)
+    q = verts[tris] - verts[vo[:-1]][t_cell][:, None, :]
+    vol = np.bincount(t_cell, weights=np.einsum("ij,ij->i", np.cross(q[:, 0], q[:, 1]), q[:, 2]) / 6.0,
+                      minlength=len(cells))
+    area = np.bincount(t_cell, weights=triangle_planes(verts, tris)[2], minlength=len(cells))
+    lo, hi = np.minimum.reduceat(verts, vo[:-1], axis=0), np.maximum.reduceat(verts, vo[:-1], axis=0)
+    cm = labels >= cut_base
+    pairs = np.unique(np.stack([t_cell[cm], (labels[cm] - cut_base) // 2], axis=1), axis=0).reshape(-1, 2)
+    split = np.searchsorted(pairs[:, 0], np.arange(len(cells) + 1))
+    cut_ids = [pairs[split[c]:split[c + 1], 1] for c in range(len(cells))]  # views into one array
+    return 2.0 * vol / np.maximum(area, 1e-300), vol, lo, hi, cut_ids
 
 
 def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_cancel=None):
     """Merge every cell thinner than ``tol``, and every sliver (a piece too small to cut that
     the cutting loop set aside), into an adjacent cell when their union is one closed piece,
-    convex within ``tol``. A sliver no cell takes stays a cell of its own: volume is never
+    convex within ``tol``. A sliver no cell takes stays a cell of its own: only dust is
     dropped. Returns (cells, merged count). The loop runs over the thin cells and slivers
     only (a few percent of the cells); a merged cell that is still thin is tried again."""
     # dust: shells a millionth of the tolerance thick are rounding debris of a split, with
@@ -54,11 +71,7 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
     cells = list(cells) + slivers
     if len(cells) < 2:
         return cells, 0
-    thick = np.array([cell_thickness(v, t) for v, t, _ in cells])
-    vol = np.array([surface_volume(v, t) for v, t, _ in cells])
-    lo, hi = _boxes(cells)
-    # cut ids each cell has faces on: the cell across a cut face shares the id
-    cut_ids = [np.unique((lab[lab >= cut_base] - cut_base) // 2) for _, _, lab in cells]
+    thick, vol, lo, hi, cut_ids = _cell_measures(cells, cut_base)
     alive = np.ones(len(cells), dtype=bool)
     todo = (thick < tol) | (np.arange(len(cells)) >= n_cells)
     queue = list(np.flatnonzero(todo)[np.argsort(thick[todo], kind="stable")])
