@@ -234,8 +234,20 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
     if limit is not None and gap > limit:
         return gap
     hs = _samples(q)
-    for s in range(0, len(hs), 256):
-        gap = max(gap, float(point_triangle_distance(hs[s:s + 256], p).max()))
+    if limit is not None:
+        # spatially coherent chunks against only the triangles near them: past ``limit``
+        # the exact distance no longer matters
+        hs = hs[np.lexsort((hs[:, 2], hs[:, 1], np.floor(hs[:, 0] / max(np.ptp(hs[:, 0]) / 8, 1e-300))))]
+        plo, phi = p.min(axis=1), p.max(axis=1)
+    for s in range(0, len(hs), 128):
+        c = hs[s:s + 128]
+        tri = p
+        if limit is not None:
+            near = np.all((plo <= c.max(axis=0) + limit) & (phi >= c.min(axis=0) - limit), axis=1)
+            if not near.any():
+                return float("inf")
+            tri = p[near]
+        gap = max(gap, float(point_triangle_distance(c, tri).max()))
         if limit is not None and gap > limit:
             break
     return gap

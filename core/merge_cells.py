@@ -54,7 +54,7 @@ def _cell_measures(cells, cut_base):
     pairs = np.unique(np.stack([t_cell[cm], (labels[cm] - cut_base) // 2], axis=1), axis=0).reshape(-1, 2)
     split = np.searchsorted(pairs[:, 0], np.arange(len(cells) + 1))
     cut_ids = [pairs[split[c]:split[c + 1], 1] for c in range(len(cells))]  # views into one array
-    return 2.0 * vol / np.maximum(area, 1e-300), vol, lo, hi, cut_ids
+    return 2.0 * vol / np.maximum(area, 1e-300), vol, lo, hi, cut_ids, pairs
 
 
 def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_cancel=None):
@@ -71,7 +71,10 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
     cells = list(cells) + slivers
     if len(cells) < 2:
         return cells, 0
-    thick, vol, lo, hi, cut_ids = _cell_measures(cells, cut_base)
+    thick, vol, lo, hi, cut_ids, pairs = _cell_measures(cells, cut_base)
+    # cells by cut id (plus what merges add): a thin cell's candidates without a scan of all
+    by_cut = pairs[np.argsort(pairs[:, 1], kind="stable")]
+    added: dict = {}
     alive = np.ones(len(cells), dtype=bool)
     todo = (thick < tol) | (np.arange(len(cells)) >= n_cells)
     queue = list(np.flatnonzero(todo)[np.argsort(thick[todo], kind="stable")])
@@ -84,18 +87,24 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
         w = int(queue.pop(0))
         if not alive[w]:
             continue
-        near = np.flatnonzero(alive & np.all(np.minimum(hi, hi[w]) - np.maximum(lo, lo[w]) >= -tol, axis=1))
-        near = near[near != w]
-        if not len(near):
+        # cells sharing a cut with it, the biggest first: a thin cell's partner across its
+        # cut face is usually the large cell it was cut from. A sliver may have lost its cut
+        # faces to rounding: it tries its biggest neighbours instead.
+        ids = cut_ids[w]
+        a0, a1 = np.searchsorted(by_cut[:, 1], ids), np.searchsorted(by_cut[:, 1], ids, side="right")
+        share = np.unique(np.concatenate([by_cut[x0:x1, 0] for x0, x1 in zip(a0, a1)]  # few ids per cell
+                                         + [np.asarray(added.get(int(i), []), dtype=np.int64) for i in ids]
+                                         + [np.zeros(0, np.int64)]))
+        pick = share[alive[share] & (share != w)
+                     & np.all(np.minimum(hi[share], hi[w]) - np.maximum(lo[share], lo[w]) >= -tol, axis=1)]
+        if not len(pick) and w >= n_cells:
+            pick = np.flatnonzero(alive & np.all(np.minimum(hi, hi[w]) - np.maximum(lo, lo[w]) >= -tol, axis=1))
+            pick = pick[pick != w]
+        if not len(pick):
             continue
         vw, tw, lw = cells[w]
         mw = to_manifold(vw, tw, lw)
         best = None
-        # cells sharing a cut with it, the biggest first: a thin cell's partner across its
-        # cut face is usually the large cell it was cut from. A sliver may have lost its cut
-        # faces to rounding: it tries its biggest neighbours instead.
-        shares = np.array([len(np.intersect1d(cut_ids[w], cut_ids[x], assume_unique=True)) > 0 for x in near])
-        pick = near[shares] if shares.any() or w < n_cells else near
         for x in pick[np.argsort(-vol[pick], kind="stable")][:MAX_TRIES]:
             vx, tx, lx = cells[x]
             union = mw + to_manifold(vx, tx, lx)
@@ -111,6 +120,8 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
             continue
         x, cell = best
         cells[x] = cell
+        for i in np.setdiff1d(cut_ids[w], cut_ids[x]):  # the few cut ids x gains
+            added.setdefault(int(i), []).append(x)
         cut_ids[x] = np.union1d(cut_ids[x], cut_ids[w])
         alive[w] = False
         merged += 1
