@@ -62,22 +62,12 @@ def run(mesh, label, ks, exterior="hull", check=False, paper=False):
 def holey_grid(n: int, seed: int = 0):
     """An n x n x n/2 block of unit cubes (6 tets each) with 15% of the top half's cubes
     missing: a concave boundary whose face count grows like n^2."""
-    from tetra_convexify.core.tetmesh import TetMesh, signed_volumes
+    from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
 
-    kuhn = np.array([[0, 1, 3, 7], [0, 1, 5, 7], [0, 2, 3, 7], [0, 2, 6, 7], [0, 4, 5, 7], [0, 4, 6, 7]])
     nz = max(2, n // 2)
     mask = np.ones((n, n, nz), bool)
     mask[:, :, nz // 2:] = np.random.default_rng(seed).random((n, n, nz - nz // 2)) > 0.15
-    g = np.stack(np.meshgrid(np.arange(n + 1), np.arange(n + 1), np.arange(nz + 1), indexing="ij"), -1)
-    g = g.reshape(-1, 3).astype(float)
-    ci = np.argwhere(mask)
-    corner = np.array([[(c >> 0) & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)])
-    ijk = ci[:, None, :] + corner[None]
-    cv = (ijk[..., 0] * (n + 1) + ijk[..., 1]) * (nz + 1) + ijk[..., 2]
-    tets = cv[:, kuhn].reshape(-1, 4)
-    neg = signed_volumes(g, tets) < 0
-    tets[neg] = tets[neg][:, [1, 0, 2, 3]]
-    return TetMesh(g, tets)
+    return make_voxel_mesh(mask)
 
 
 def scaling(sizes):

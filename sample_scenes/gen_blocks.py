@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh
+from ..core.tetmesh import TetMesh, signed_volumes
 from .gen_grid import KUHN, _CORNER_OFFSETS, check_size, finish
 
 
@@ -53,6 +53,21 @@ def make_cube_grid(n=(4, 4, 4), keep=None, size=None) -> TetMesh:
     pts = _lattice(n)
     field = pts @ np.array([1.0, 2.0, 3.0])
     return finish("cube_grid", pts, _voxel_tets(keep), {"linear": field})
+
+
+def make_voxel_mesh(keep, jitter: float = 0.0, seed: int = 0) -> TetMesh:
+    """6 Kuhn tets per kept voxel over the whole (nx+1, ny+1, nz+1) lattice: unused points
+    stay, so point ids are lattice ids. ``jitter`` moves every lattice point by up to that
+    much (seeded), which slants the faces; a tet it inverts is turned back. Field "s" = x.
+    For tests and benches that need a concave voxel mesh with a known volume (keep.sum())."""
+    keep = np.asarray(keep, bool)
+    pts = _lattice(keep.shape)
+    if jitter:
+        pts = pts + np.random.default_rng(seed).uniform(-jitter, jitter, pts.shape)
+    tets = _voxel_tets(keep)
+    neg = signed_volumes(pts, tets) < 0
+    tets[neg] = tets[neg][:, [1, 0, 2, 3]]
+    return TetMesh(pts, tets, point_data={"s": pts[:, 0].copy()})
 
 
 # Tunnel block layout in units of `size` voxels: a 7 x 5 x 5 block with three straight

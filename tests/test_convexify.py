@@ -14,28 +14,12 @@ from tetra_convexify.core.convexify import ConvexifyCancelled, convexify
 from tetra_convexify.core.convexify_check import check_convexification
 from tetra_convexify.core.exterior import exterior_volume, split_nonmanifold_vertices
 from tetra_convexify.core.polyhedra import BOUNDARY, CUT, Convexification
-from tetra_convexify.core.tetmesh import TetMesh, signed_volumes
-
-# Kuhn split of a unit cube into 6 tets around the main diagonal: conforming across cubes
-KUHN = np.array([[0, 1, 3, 7], [0, 1, 5, 7], [0, 2, 3, 7], [0, 2, 6, 7], [0, 4, 5, 7], [0, 4, 6, 7]])
-
+from tetra_convexify.core.tetmesh import TetMesh
+from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
 
 def grid_mesh(mask, jitter=0.0, seed=0) -> TetMesh:
     """Cubes of a boolean voxel mask, each split into 6 tets; ``jitter`` moves grid points."""
-    mask = np.asarray(mask, bool)
-    nx, ny, nz = mask.shape
-    g = np.stack(np.meshgrid(np.arange(nx + 1), np.arange(ny + 1), np.arange(nz + 1), indexing="ij"), -1)
-    g = g.reshape(-1, 3).astype(float)
-    if jitter:
-        g += np.random.default_rng(seed).uniform(-jitter, jitter, g.shape)
-    ci = np.argwhere(mask)
-    corner = np.array([[(c >> 0) & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)])
-    ijk = ci[:, None, :] + corner[None]
-    cv = (ijk[..., 0] * (ny + 1) + ijk[..., 1]) * (nz + 1) + ijk[..., 2]
-    tets = cv[:, KUHN].reshape(-1, 4)
-    neg = signed_volumes(g, tets) < 0
-    tets[neg] = tets[neg][:, [1, 0, 2, 3]]
-    return TetMesh(g, tets, point_data={"s": g[:, 0]})
+    return make_voxel_mesh(mask, jitter, seed)
 
 
 def pit_mesh():

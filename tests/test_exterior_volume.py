@@ -19,22 +19,12 @@ from tetra_convexify.core.exterior import exterior_volume, folded_faces
 from tetra_convexify.core.hull import closed_volume, convex_hull
 from tetra_convexify.core.readers import build_mesh
 from tetra_convexify.core.tetmesh import FACE_VERTS, TetMesh, signed_volumes
-
-KUHN = np.array([[0, 1, 3, 7], [0, 1, 5, 7], [0, 2, 3, 7], [0, 2, 6, 7], [0, 4, 5, 7], [0, 4, 6, 7]])
-
+from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
 
 def kuhn_grid(nx, ny, nz):
     """Points and positively oriented tets of an nx x ny x nz grid of unit cubes."""
-    g = np.stack(np.meshgrid(np.arange(nx + 1), np.arange(ny + 1), np.arange(nz + 1), indexing="ij"), -1)
-    g = g.reshape(-1, 3).astype(float)
-    ci = np.argwhere(np.ones((nx, ny, nz), bool))
-    corner = np.array([[(c >> 0) & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)])
-    ijk = ci[:, None, :] + corner[None]
-    cv = (ijk[..., 0] * (ny + 1) + ijk[..., 1]) * (nz + 1) + ijk[..., 2]
-    tets = cv[:, KUHN].reshape(-1, 4)
-    neg = signed_volumes(g, tets) < 0
-    tets[neg] = tets[neg][:, [1, 0, 2, 3]]
-    return g, tets
+    mesh = make_voxel_mesh(np.ones((nx, ny, nz), bool))
+    return mesh.points, mesh.tets
 
 
 def point_index(points, xyz):

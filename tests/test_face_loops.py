@@ -201,23 +201,11 @@ def test_face_planes_keep_the_cone_volume_of_a_bent_face_and_place_a_degenerate_
 
 
 # ---- the invariant on convexified samples --------------------------------------------
-KUHN = np.array([[0, 1, 3, 7], [0, 1, 5, 7], [0, 2, 3, 7], [0, 2, 6, 7], [0, 4, 5, 7], [0, 4, 6, 7]])
-
-
 def jittered_voxels(mask, jitter, seed=0) -> TetMesh:
     """Cubes of a voxel mask, 6 tets each, grid points moved at random: slanted cuts."""
-    from tetra_convexify.core.tetmesh import signed_volumes
+    from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
 
-    mask = np.asarray(mask, bool)
-    nx, ny, nz = mask.shape
-    g = np.stack(np.meshgrid(*(np.arange(k + 1) for k in mask.shape), indexing="ij"), -1).reshape(-1, 3)
-    g = g + np.random.default_rng(seed).uniform(-jitter, jitter, g.shape)
-    corner = np.array([[(c >> 0) & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)])
-    ijk = np.argwhere(mask)[:, None, :] + corner[None]
-    tets = ((ijk[..., 0] * (ny + 1) + ijk[..., 1]) * (nz + 1) + ijk[..., 2])[:, KUHN].reshape(-1, 4)
-    neg = signed_volumes(g, tets) < 0
-    tets[neg] = tets[neg][:, [1, 0, 2, 3]]
-    return TetMesh(g, tets, point_data={"s": g[:, 0]})
+    return make_voxel_mesh(mask, jitter, seed)
 
 
 def _check_samples(mesh):
