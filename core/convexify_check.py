@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .contacts import on_container as triangles_on_container
 from .polyhedra import CUT, Convexification, _pair_join
 
 
@@ -212,11 +213,8 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     # boundary coverage: every boundary triangle off the container is covered exactly
     tri_area = 0.5 * np.linalg.norm(np.cross(*(mesh.points[mesh.boundary_faces[:, i]] - mesh.points[mesh.boundary_faces[:, 0]] for i in (1, 2))), axis=1)
     covered = np.bincount(conv.contact_tri, weights=conv.contact_area, minlength=len(tri_area))
-    cp = conv.container_planes
-    on_container = np.zeros(len(tri_area), dtype=bool)
-    for j in range(len(cp)):  # loop over the few container planes
-        d = np.abs(mesh.points[mesh.boundary_faces] @ cp[j, :3] + cp[j, 3]).max(axis=1)
-        on_container |= d <= 1e-12 * scale  # lying in the plane (to rounding), not merely close to it
+    # lying in a container plane to rounding, not merely close to it: nothing is beyond it
+    on_container = triangles_on_container(mesh.points, mesh.boundary_faces, conv.container_planes, scale)
     # seam faces: an uncovered boundary triangle with solid in front of it (an unwelded
     # seam, the other side's triangles overlapping it) is inside, not on the surface
     seam = np.zeros(len(tri_area), dtype=bool)
