@@ -19,7 +19,7 @@ class UsageError(Exception):
 
 
 def _mesh(path, field=None):
-    from .core.readers import MeshWarning, read_mesh
+    from .core.mesh.readers import MeshWarning, read_mesh
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MeshWarning)
@@ -64,7 +64,7 @@ def _convex_args(sub):
 
 
 def _convexification(mesh, args):
-    from .core.convexify import convexify
+    from .core.convexify.cutting import convexify
 
     if args.candidates < 1:
         raise UsageError("--candidates must be at least 1")
@@ -79,7 +79,7 @@ def cmd_convexify(args):
     conv = _convexification(mesh, args)
     out = {"file": str(args.mesh), **conv.stats()}
     if args.export:
-        from .core.export import export_cells
+        from .core.convexify.export import export_cells
 
         export_cells(conv, args.export)
         out["export"] = str(args.export)
@@ -100,8 +100,8 @@ def _view(mesh, args):
 def cmd_sort(args):
     import numpy as np
 
-    from .core.baselines import sort_view
-    from .core.sortgraph import build_sort_graph
+    from .core.visibility.sort import sort_view
+    from .core.visibility.sortgraph import build_sort_graph
 
     mesh = _mesh(args.mesh)
     conv = _convexification(mesh, args) if args.method == "convex" else None
@@ -151,8 +151,8 @@ def _camera(mesh, args):
 def cmd_render(args):
     import time
 
-    from .core.lighting import Light
-    from .core.transfer import PRESETS, load_transfer_function, suggest_density_scale
+    from .core.optics.lighting import Light
+    from .core.optics.transfer import PRESETS, load_transfer_function, suggest_density_scale
 
     if not str(args.out).lower().endswith((".png", ".exr")):
         raise UsageError(f"--out {args.out}: the image must end in .png or .exr")
@@ -179,8 +179,8 @@ def cmd_render(args):
     order = spans = None
     sort_ms = None
     if args.method != "exact":
-        from .core.baselines import sort_view
-        from .core.sortgraph import build_sort_graph
+        from .core.visibility.sort import sort_view
+        from .core.visibility.sortgraph import build_sort_graph
 
         conv = _convexification(mesh, args) if args.method == "convex" else None
         graph = build_sort_graph(mesh, conv) if args.method != "centroid" else None
@@ -195,15 +195,15 @@ def cmd_render(args):
             raise UsageError("--engine gpu draws cells in a sorted order: use --method convex, nc or centroid")
         import bpy  # noqa: F401  (the gpu module comes with Blender)
 
-        from .core.compositor import table_for
-        from .core.preintegrate import default_ref_length
+        from .core.cpu_render.compositor import table_for
+        from .core.optics.preintegrate import default_ref_length
         from .gpu_draw.offscreen import render_offscreen
 
         # over the whole data range: the GPU clamps s_f and s_b separately (see volume_source)
         table = table_for(tf.extended(*mesh.field_range(field)), default_ref_length(mesh.points, mesh.tets), density)
         rgba = render_offscreen(mesh, camera, table, order, spans, light=light, field=field)
     else:
-        from .core.compositor import render_image
+        from .core.cpu_render.compositor import render_image
 
         if order is None:
             rgba = render_image(mesh, camera, tf, "exact", light=light, density_scale=density, field=field)

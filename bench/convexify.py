@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tetra_convexify.core.convexify import convexify
-from tetra_convexify.core.convexify_check import check_convexification
+from tetra_convexify.core.convexify.cutting import convexify
+from tetra_convexify.core.convexify.check import check_convexification
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
@@ -24,7 +24,7 @@ SAMPLES = ["blunt_fin", "cavity_sphere", "gears", "oring_seam", "pinwheel_bars",
 
 
 def load_real(name):
-    from tetra_convexify.core.readers import read_mesh
+    from tetra_convexify.core.mesh.readers import read_mesh
 
     return read_mesh(DATA / name / f"{name}.off")
 

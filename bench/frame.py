@@ -28,7 +28,7 @@ import numpy as np
 
 
 def cube_grid(n: int):
-    from tetra_convexify.core.tetmesh import TetMesh, signed_volumes
+    from tetra_convexify.core.mesh.tetmesh import TetMesh, signed_volumes
 
     g = np.stack(np.meshgrid(*(np.arange(n + 1),) * 3, indexing="ij"), -1).reshape(-1, 3).astype(float)
     cells = np.stack(np.meshgrid(*(np.arange(n),) * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -48,8 +48,8 @@ def cube_grid(n: int):
 def tunnel_block(n_tets: int):
     """The concave tunnel-block sample with at least n_tets tets, rescaled into the unit
     cube like the grids (so the same camera frames it) and its convexification."""
-    from tetra_convexify.core.convexify import convexify
-    from tetra_convexify.core.tetmesh import TetMesh
+    from tetra_convexify.core.convexify.cutting import convexify
+    from tetra_convexify.core.mesh.tetmesh import TetMesh
     from tetra_convexify.sample_scenes.generators import make_sample, size_for
 
     m = make_sample("tunnel_block", size_for("tunnel_block", n_tets))
@@ -65,8 +65,8 @@ def tunnel_block(n_tets: int):
 
 def make_sorter(mesh, conv=None):
     try:
-        from tetra_convexify.core.baselines import sort_view
-        from tetra_convexify.core.sortgraph import build_sort_graph
+        from tetra_convexify.core.visibility.sort import sort_view
+        from tetra_convexify.core.visibility.sortgraph import build_sort_graph
 
         t = time.perf_counter()
         graph = build_sort_graph(mesh, conv)
@@ -93,7 +93,7 @@ def st_classify(points, tets, mvp):
     ph = np.c_[points, np.ones(len(points))] @ mvp.T
     s = ph[:, :2] / ph[:, 3:4]
     p = s[tets]  # (m, 4, 2)
-    from tetra_convexify.core.tetmesh import FACE_VERTS
+    from tetra_convexify.core.mesh.tetmesh import FACE_VERTS
 
     q = p[:, FACE_VERTS]  # (m, 4, 3, 2)
     a, b = q[:, :, 1] - q[:, :, 0], q[:, :, 2] - q[:, :, 0]
@@ -112,8 +112,8 @@ def view_and_projection(eye, target, width, height):
 def bench_size(n_cubes, width, height, frames, tunnel=False):
     import gpu
 
-    from tetra_convexify.core.preintegrate import default_ref_length, preintegrate
-    from tetra_convexify.core.transfer import TransferFunction
+    from tetra_convexify.core.optics.preintegrate import default_ref_length, preintegrate
+    from tetra_convexify.core.optics.transfer import TransferFunction
     from tetra_convexify.gpu_draw import packing, textures
     from tetra_convexify.gpu_draw.renderer import VolumeRenderer
 

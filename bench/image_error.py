@@ -25,12 +25,12 @@ import time
 import numpy as np
 
 from tetra_convexify.core.camera import Camera
-from tetra_convexify.core.compositor import difference_image, render_order, table_for
+from tetra_convexify.core.cpu_render.compositor import difference_image, render_order, table_for
 from tetra_convexify.core.image_io import write_image
-from tetra_convexify.core.lighting import Light
-from tetra_convexify.core.preintegrate import default_ref_length
-from tetra_convexify.core.reference_render import render_exact
-from tetra_convexify.core.transfer import TransferFunction, suggest_density_scale
+from tetra_convexify.core.optics.lighting import Light
+from tetra_convexify.core.optics.preintegrate import default_ref_length
+from tetra_convexify.core.cpu_render.reference_render import render_exact
+from tetra_convexify.core.optics.transfer import TransferFunction, suggest_density_scale
 
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data")
 QUICK_SAMPLES = {"tunnel_block": 1, "gears": 2, "cavity_sphere": 4, "oring_seam": 6}
@@ -46,7 +46,7 @@ def load_meshes(quick: bool, only):
         if not only or name in only:
             yield name, lambda name=name, size=size: make_sample(name, size)
     try:
-        from tetra_convexify.core.readers import read_mesh
+        from tetra_convexify.core.mesh.readers import read_mesh
     except ImportError:
         print("# core.readers not available: real meshes skipped")
         return
@@ -61,7 +61,7 @@ def load_meshes(quick: bool, only):
 def sorters():
     """method -> callable(mesh, graph, eye) -> SortResult, for the sorters that exist."""
     try:
-        from tetra_convexify.core.baselines import sort_view
+        from tetra_convexify.core.visibility.sort import sort_view
     except ImportError:
         print("# core.baselines not available: only the reference is timed")
         return {}
@@ -86,8 +86,8 @@ def views_for(name, mesh, nviews, size, tf, light, field):
 
 def build_graph(mesh):
     try:
-        from tetra_convexify.core.convexify import convexify
-        from tetra_convexify.core.sortgraph import build_sort_graph
+        from tetra_convexify.core.convexify.cutting import convexify
+        from tetra_convexify.core.visibility.sortgraph import build_sort_graph
     except ImportError as e:
         print(f"# convexification not available ({e}): 'convex' skipped")
         return None, 0.0

@@ -29,9 +29,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-from tetra_convexify.core.baselines import centroid_order, mpvo_nc_order  # noqa: E402
-from tetra_convexify.core.mpvo import mpvo_order  # noqa: E402
-from tetra_convexify.core.sortgraph import build_sort_graph  # noqa: E402
+from tetra_convexify.core.visibility.baselines import centroid_order, mpvo_nc_order
+from tetra_convexify.core.visibility.mpvo import mpvo_order
+from tetra_convexify.core.visibility.sortgraph import build_sort_graph
 from tetra_convexify.sample_scenes.gen_blocks import tunnel_keep  # noqa: E402
 from tetra_convexify.sample_scenes.generators import size_for  # noqa: E402
 
@@ -97,7 +97,7 @@ def views_for(mesh, n, seed=0):
 def bench_one(target: int, n_views: int, conv_kind: str):
     size = size_for("tunnel_block", target)
     if conv_kind == "convexify":
-        from tetra_convexify.core.convexify import convexify
+        from tetra_convexify.core.convexify.cutting import convexify
         from tetra_convexify.sample_scenes.generators import make_sample
 
         mesh = make_sample("tunnel_block", size)

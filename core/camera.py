@@ -170,3 +170,18 @@ class Camera:
     def __repr__(self):
         kind = f"ortho scale={self.ortho_scale}" if self.orthographic else f"fov={self.fov_deg}"
         return f"Camera(eye={self.eye.tolist()}, forward={self.forward.round(4).tolist()}, {kind}, {self.width}x{self.height})"
+
+
+def view_vector(eye=None, direction=None):
+    """Validate the view: returns (kind, vector) with kind 'eye' or 'direction'."""
+    if (eye is None) == (direction is None):
+        raise ValueError("give exactly one of eye (perspective) or direction (orthographic)")
+    v = np.asarray(eye if eye is not None else direction, dtype=np.float64).ravel()
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"view {'eye' if eye is not None else 'direction'} must be 3 finite numbers, got {v}")
+    if direction is not None:
+        norm = np.linalg.norm(v)
+        if norm == 0:
+            raise ValueError("view direction must not be zero")
+        v = v / norm
+    return ("eye" if eye is not None else "direction"), v

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import FACE_VERTS, TetMesh
+from ..core.mesh.tetmesh import FACE_VERTS, TetMesh
 
 TEXELS_PER_TET = 8
 TEXTURE_WIDTH = 8192  # texels per row of the 2D data textures; tet t starts at texel 8 t

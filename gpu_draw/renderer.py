@@ -102,7 +102,7 @@ class VolumeRenderer:
             values = mesh.point_data[field_name]
         values = np.asarray(values, dtype=np.float64)
         if gradients is None:  # the reference renderer's gradients (unit, volume-weighted)
-            from ..core.gradients import vertex_gradients
+            from ..core.mesh.gradients import vertex_gradients
 
             gradients = vertex_gradients(mesh.points, mesh.tets, values, mesh.volumes)
         self.real = np.ones(mesh.n_tets, bool) if real_mask is None else np.asarray(real_mask, bool)

@@ -58,7 +58,7 @@ class TETRA_OT_show_cells(NeedsConvexification, bpy.types.Operator):
 
     @reported
     def execute(self, context):
-        from ..core.export import cell_meshes
+        from ..core.convexify.export import cell_meshes
 
         ob = active_tetra(context)
         conv = storage.load_convexification(ob.data)

@@ -28,7 +28,8 @@ class TETRA_OT_convexify(NeedsActiveTetra, bpy.types.Operator):
     _timer = None
 
     def _start(self, context):
-        from ..core.convexify import ConvexifyCancelled, convexify
+        from ..core.convexify.result import ConvexifyCancelled
+        from ..core.convexify.cutting import convexify
 
         ob = active_tetra(context)
         s = ob.tetra

@@ -30,7 +30,7 @@ class TETRA_OT_export_exterior(NeedsConvexification, bpy.types.Operator, ExportH
 
     @reported
     def execute(self, context):
-        from ..core.export import export_cells
+        from ..core.convexify.export import export_cells
 
         ob = active_tetra(context)
         conv = storage.load_convexification(ob.data)

@@ -10,7 +10,7 @@ from bpy.props import CollectionProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..core.errors import MeshError
-from ..core.readers import SUPPORTED_EXTENSIONS, MeshWarning, read_mesh
+from ..core.mesh.readers import SUPPORTED_EXTENSIONS, MeshWarning, read_mesh
 from . import storage
 from .safety import reported
 

@@ -37,7 +37,7 @@ def camera_from_blender(cam_ob, width: int, height: int):
 
 def world_mesh(mesh, matrix):
     """The tet mesh with the object transform applied (orientation kept positive)."""
-    from ..core.tetmesh import TetMesh
+    from ..core.mesh.tetmesh import TetMesh
 
     m = np.asarray(matrix, dtype=np.float64)
     if np.allclose(m, np.eye(4)):

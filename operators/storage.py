@@ -11,7 +11,7 @@ import io
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh
+from ..core.mesh.tetmesh import TetMesh
 
 MESH_KEY = "tetra_mesh_npz"
 CONV_KEY = "tetra_conv_npz"
@@ -114,7 +114,7 @@ def store_convexification(me, conv):
 def load_convexification(me):
     if me is None or CONV_KEY not in me:
         return None
-    from ..core.convexify import Convexification
+    from ..core.convexify.result import Convexification
 
     return _cached(me, "conv", lambda: Convexification.from_arrays(_unpack(me[CONV_KEY])))
 

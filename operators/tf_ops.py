@@ -4,7 +4,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..core.transfer import PRESETS, TransferFunction
+from ..core.optics.transfer import PRESETS, TransferFunction
 from . import storage
 from .storage import NeedsActiveTetra, active_tetra
 from .safety import reported

@@ -29,7 +29,7 @@ def object_field(ob, mesh):
 
 
 def object_ref_length(ob, mesh) -> float:
-    from ..core.preintegrate import default_ref_length
+    from ..core.optics.preintegrate import default_ref_length
 
     r = float(ob.tetra.ref_length)
     return r if r > 0 else storage.cached(ob.data, "ref_length", lambda: default_ref_length(mesh.points, mesh.tets))
@@ -37,7 +37,7 @@ def object_ref_length(ob, mesh) -> float:
 
 def object_table(ob):
     """PreintegrationTable for the object's transfer function (cached on its settings)."""
-    from ..core.preintegrate import preintegrate
+    from ..core.optics.preintegrate import preintegrate
     from .tf_ops import object_transfer_function
 
     mesh = storage.load_mesh(ob.data)
@@ -55,7 +55,7 @@ def object_table(ob):
 
 def object_graph(ob):
     """Sort graph over tets + imaginary cells (or tets only before Convexify)."""
-    from ..core.sortgraph import build_sort_graph
+    from ..core.visibility.sortgraph import build_sort_graph
 
     mesh = storage.load_mesh(ob.data)
     conv = storage.load_convexification(ob.data)
@@ -64,7 +64,7 @@ def object_graph(ob):
 
 def object_sort(ob, eye=None, direction=None, method=None):
     """Order for one view, in the object's local coordinates; records the timing."""
-    from ..core.baselines import sort_view
+    from ..core.visibility.sort import sort_view
 
     mesh = storage.load_mesh(ob.data)
     method = method or ob.tetra.sort_method

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh, signed_volumes
+from ..core.mesh.tetmesh import TetMesh, signed_volumes
 from .gen_grid import KUHN, _CORNER_OFFSETS, check_size, finish
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh
+from ..core.mesh.tetmesh import TetMesh
 from .gen_grid import check_size, finish, hex_tets
 
 NOSE_RADIUS = 1.0  # fin half thickness; nose centre at the origin

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh
+from ..core.mesh.tetmesh import TetMesh
 from .gen_grid import check_size, finish, grid_point_shape, hex_tets
 
 MODULE = 1.0

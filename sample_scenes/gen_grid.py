@@ -19,7 +19,7 @@ import itertools
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh, signed_volumes
+from ..core.mesh.tetmesh import TetMesh, signed_volumes
 
 # Corner c of a hex has local offsets (c & 1, (c >> 1) & 1, (c >> 2) & 1).
 _CORNER_OFFSETS = np.array([[(c >> a) & 1 for a in range(3)] for c in range(8)], dtype=np.int64)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh
+from ..core.mesh.tetmesh import TetMesh
 from .gen_grid import check_size, finish, hex_tets
 
 INNER_RADIUS = 1.0

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh
+from ..core.mesh.tetmesh import TetMesh
 from .gen_grid import check_size, finish, hex_tets
 
 HALF_LENGTH = 3.0  # each bar runs t in [-3, 3] along its direction

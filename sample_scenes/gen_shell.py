@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.tetmesh import TetMesh
+from ..core.mesh.tetmesh import TetMesh
 from .gen_grid import check_size, extrude_prisms, finish
 
 OUTER_RADIUS = 1.0

@@ -17,7 +17,7 @@ building the mesh and ``size_for(name, n_tets)`` the smallest size reaching a co
 """
 from __future__ import annotations
 
-from ..core.tetmesh import TetMesh
+from ..core.mesh.tetmesh import TetMesh
 from .gen_blocks import cube_grid_tet_count, make_cube_grid, make_tunnel_block, tunnel_block_tet_count
 from .gen_flow import blunt_fin_tet_count, make_blunt_fin
 from .gen_gears import gears_tet_count, make_gears

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.camera import Camera
-from ..core.lighting import Light
-from ..core.transfer import PRESETS, TransferFunction, suggest_density_scale
+from ..core.optics.lighting import Light
+from ..core.optics.transfer import PRESETS, TransferFunction, suggest_density_scale
 
 
 @dataclass(frozen=True)

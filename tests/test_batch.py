@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from tetra_convexify.core.image_io import read_image
-from tetra_convexify.core.writers import write_mesh
+from tetra_convexify.core.mesh.writers import write_mesh
 from tetra_convexify.sample_scenes.generators import make_sample
 
 ROOT = Path(__file__).resolve().parents[1]

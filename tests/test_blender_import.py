@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from blender_harness import blender_zip, run_in_blender  # noqa: F401  (session fixture)
-from tetra_convexify.core.readers import read_mesh
-from tetra_convexify.core.writers import write_mesh
+from tetra_convexify.core.mesh.readers import read_mesh
+from tetra_convexify.core.mesh.writers import write_mesh
 from tetra_convexify.sample_scenes.generators import SAMPLES, make_sample
 
 pytestmark = pytest.mark.blender

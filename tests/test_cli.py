@@ -8,7 +8,7 @@ import meshio
 import numpy as np
 import pytest
 
-from tetra_convexify.core.writers import write_mesh
+from tetra_convexify.core.mesh.writers import write_mesh
 from tetra_convexify.sample_scenes.generators import SAMPLES, make_sample
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,8 +81,8 @@ def test_render_rejects_bad_arguments(tmp_path):
 
 
 def test_convexify_sort_and_render_commands(tmp_path):
-    from tetra_convexify.core.order_check import check_order
-    from tetra_convexify.core.readers import read_mesh
+    from tetra_convexify.core.visibility.order_check import check_order
+    from tetra_convexify.core.mesh.readers import read_mesh
 
     path = tmp_path / "block.off"
     write_mesh(make_sample("tunnel_block", 2), path)

@@ -10,11 +10,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tetra_convexify.core.convexify import ConvexifyCancelled, convexify
-from tetra_convexify.core.convexify_check import check_convexification
-from tetra_convexify.core.exterior import exterior_volume, split_nonmanifold_vertices
-from tetra_convexify.core.polyhedra import BOUNDARY, CUT, Convexification
-from tetra_convexify.core.tetmesh import TetMesh
+from tetra_convexify.core.convexify.result import ConvexifyCancelled
+from tetra_convexify.core.convexify.cutting import convexify
+from tetra_convexify.core.convexify.check import check_convexification
+from tetra_convexify.core.convexify.exterior import exterior_volume
+from tetra_convexify.core.geometry.surfaces import split_nonmanifold_vertices
+from tetra_convexify.core.convexify.result import BOUNDARY, CUT, Convexification
+from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
 
 def grid_mesh(mask, jitter=0.0, seed=0) -> TetMesh:
@@ -264,7 +266,7 @@ def test_checker_fails_on_broken_results():
 
 # ---- real meshes ------------------------------------------------------------------
 def test_fire_room_cavities(shared_data):
-    from tetra_convexify.core.readers import read_mesh
+    from tetra_convexify.core.mesh.readers import read_mesh
 
     mesh = read_mesh(shared_data / "fire_room" / "fire_room.off")
     conv = convexify(mesh)
@@ -276,8 +278,8 @@ def test_fire_room_cavities(shared_data):
 @pytest.mark.parametrize("ext", ["obj", "ply", "stl", "glb", "gltf"])
 def test_export_writes_one_body_per_cell(tmp_path, ext):
     trimesh = pytest.importorskip("trimesh")
-    from tetra_convexify.core.exterior import connected_components
-    from tetra_convexify.core.export import export_cells
+    from tetra_convexify.core.graph import connected_components
+    from tetra_convexify.core.convexify.export import export_cells
 
     mesh = grid_mesh(np.random.default_rng(6).random((4, 4, 2)) < 0.6)
     conv = convexify(mesh)
@@ -304,9 +306,9 @@ def test_splitting_long_cells_removes_spurious_cycles():
     the far ends of its tunnel into one graph node, and some views then find cyclic groups
     of hundreds of tets. Cutting cells longer than 3x their width keeps every invariant and
     leaves no cycle in the same views."""
-    from tetra_convexify.core.convexify_check import check_convexification
-    from tetra_convexify.core.mpvo import mpvo_order
-    from tetra_convexify.core.sortgraph import build_sort_graph
+    from tetra_convexify.core.convexify.check import check_convexification
+    from tetra_convexify.core.visibility.mpvo import mpvo_order
+    from tetra_convexify.core.visibility.sortgraph import build_sort_graph
     from tetra_convexify.sample_scenes.generators import make_sample
 
     mesh = make_sample("tunnel_block", 2)
@@ -331,7 +333,7 @@ def _wedge_stack(delta):
     at x = 1) below it. A lies under both, a thin wedge W between them for x < 1, C above
     z = 0. A's top is one face (the bend is far below the tolerance) made of a cut-0 half
     and a cut-1 half; the truth: A-C and A-W and W-C each touch over area 1 (up to delta)."""
-    from tetra_convexify.core.exterior import Exterior
+    from tetra_convexify.core.convexify.exterior import Exterior
 
     mesh = TetMesh(np.array([[5.0, 5, 5], [6, 5, 5], [5, 6, 5], [5, 5, 6]]), np.array([[0, 1, 2, 3]]))
     b, cut_base = 4, 4 + 6
@@ -365,7 +367,7 @@ def _wedge_stack(delta):
     cells = [a, w, c]
     ext = Exterior(kind="hull", pieces=[], container_planes=np.zeros((6, 4)), n_boundary=b, volume=0.0,
                    container_volume=1.0, scale=3.0)
-    from tetra_convexify.core.polyhedra import build_convexification
+    from tetra_convexify.core.convexify.assembly import build_convexification
 
     conv = build_convexification(mesh, ext, cells, cut_base=cut_base, n_cuts=2, seconds=0.0, candidates=1, seed=0,
                                  rejected=0, stuck=0, tol=3e-6, cut_planes=cut_planes,
@@ -390,9 +392,9 @@ def test_cut_interfaces_of_a_face_spanning_two_nearly_coplanar_cuts():
 def test_bisector_plane_of_a_reflex_edge_leaves_both_sides_convex_there():
     """The fallback plane through a reflex edge halves its dihedral angle: for an L-shaped
     prism (inner corner at x = y = 1) it is the plane x = y, and both halves are convex."""
-    from tetra_convexify.core.convexify import bisector_planes
-    from tetra_convexify.core.cut_selection import reflex_edges
-    from tetra_convexify.core.exterior import triangle_planes
+    from tetra_convexify.core.convexify.cutting import bisector_planes
+    from tetra_convexify.core.convexify.cut_selection import reflex_edges
+    from tetra_convexify.core.geometry.triangles import triangle_planes
 
     ring = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
     v = np.concatenate([np.column_stack([ring, np.zeros(6)]), np.column_stack([ring, np.ones(6)])])

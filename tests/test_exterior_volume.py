@@ -15,10 +15,10 @@ import itertools
 import numpy as np
 import pytest
 
-from tetra_convexify.core.exterior import exterior_volume, folded_faces
-from tetra_convexify.core.hull import closed_volume, convex_hull
-from tetra_convexify.core.readers import build_mesh
-from tetra_convexify.core.tetmesh import FACE_VERTS, TetMesh, signed_volumes
+from tetra_convexify.core.convexify.exterior import exterior_volume, folded_faces
+from tetra_convexify.core.geometry.hull import closed_volume, convex_hull
+from tetra_convexify.core.mesh.readers import build_mesh
+from tetra_convexify.core.mesh.tetmesh import FACE_VERTS, TetMesh, signed_volumes
 from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
 
 def kuhn_grid(nx, ny, nz):
@@ -158,7 +158,7 @@ def test_valid_meshes_have_no_fold_and_no_warning(recwarn):
 
 # ---- comb ---------------------------------------------------------------------------
 def test_comb_exterior_is_hull_minus_the_union_of_its_tets(shared_data):
-    from tetra_convexify.core.readers import read_mesh
+    from tetra_convexify.core.mesh.readers import read_mesh
 
     mesh = read_mesh(shared_data / "comb" / "comb.off")
     with pytest.warns(RuntimeWarning, match="tets overlap"):

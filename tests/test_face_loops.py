@@ -15,9 +15,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tetra_convexify.core.exterior import Exterior
-from tetra_convexify.core.polyhedra import boundary_loops, build_convexification, face_planes, planar_faces
-from tetra_convexify.core.tetmesh import TetMesh
+from tetra_convexify.core.convexify.exterior import Exterior
+from tetra_convexify.core.convexify.faces import boundary_loops, face_planes, planar_faces
+from tetra_convexify.core.convexify.assembly import build_convexification
+from tetra_convexify.core.mesh.tetmesh import TetMesh
 
 TOL = 1e-3  # coplanarity tolerance handed to the face construction (cells of size 1)
 B, CUT_BASE = 4, 4 + 6  # one-tet mesh: 4 boundary triangles, then 6 container labels
@@ -209,7 +210,7 @@ def jittered_voxels(mask, jitter, seed=0) -> TetMesh:
 
 
 def _check_samples(mesh):
-    from tetra_convexify.core.convexify import REFLEX_RTOL, convexify
+    from tetra_convexify.core.convexify.cutting import REFLEX_RTOL, convexify
 
     conv = convexify(mesh)
     assert conv.n_cells > 0

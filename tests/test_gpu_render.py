@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tetra_convexify.core.lighting import Light, shade_segment
-from tetra_convexify.core.preintegrate import default_ref_length, integrate_segments, preintegrate
-from tetra_convexify.core.tetmesh import FACE_VERTS, TetMesh, signed_volumes
-from tetra_convexify.core.transfer import TransferFunction
+from tetra_convexify.core.optics.lighting import Light, shade_segment
+from tetra_convexify.core.optics.preintegrate import default_ref_length, integrate_segments, preintegrate
+from tetra_convexify.core.mesh.tetmesh import FACE_VERTS, TetMesh, signed_volumes
+from tetra_convexify.core.optics.transfer import TransferFunction
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "tests" / "gpu_scripts" / "render_jobs.py"
@@ -544,7 +544,7 @@ def sample_setup(name, size, field, direction, ortho, preset):
     """The sample scaled to unit diagonal and its field to [0, 1], so that one transfer
     function and one table (built once) serve every sample."""
     from tetra_convexify.core.camera import Camera
-    from tetra_convexify.core.lighting import Light
+    from tetra_convexify.core.optics.lighting import Light
     from tetra_convexify.sample_scenes.generators import make_sample
 
     raw = make_sample(name, size)
@@ -561,7 +561,7 @@ def sample_setup(name, size, field, direction, ortho, preset):
 
 
 def max_layers(mesh, cam, field):
-    from tetra_convexify.core.fragments import iter_fragments
+    from tetra_convexify.core.cpu_render.fragments import iter_fragments
 
     most = 1
     for _, _, fr in iter_fragments(mesh, cam, field, False):
@@ -573,7 +573,7 @@ def max_layers(mesh, cam, field):
 @pytest.fixture(scope="session")
 def samples(tmp_path_factory):
     pytest.importorskip("tetra_convexify.sample_scenes.generators")
-    from tetra_convexify.core.baselines import sort_view
+    from tetra_convexify.core.visibility.sort import sort_view
 
     jobs, cases = [], {}
     for case in SAMPLE_CASES:
@@ -604,7 +604,7 @@ def samples(tmp_path_factory):
 
 @pytest.mark.parametrize("name", [c[0] for c in SAMPLE_CASES])
 def test_sample_matches_core_reference(samples, name):
-    from tetra_convexify.core.reference_render import render_exact
+    from tetra_convexify.core.cpu_render.reference_render import render_exact
 
     cases, img = samples
     mesh, field, tf, cam, light = cases[name]
@@ -619,8 +619,8 @@ def test_sample_wrong_order_matches_core_compositor(samples):
     composites it as core.compositor does, and differs from the exact image where that does.
     (MPVO-NC itself happens to be right for these sample views; the two-block mesh above
     shows a genuine MPVO-NC failure.)"""
-    from tetra_convexify.core.compositor import render_order
-    from tetra_convexify.core.reference_render import render_exact
+    from tetra_convexify.core.cpu_render.compositor import render_order
+    from tetra_convexify.core.cpu_render.reference_render import render_exact
 
     cases, img = samples
     mesh, field, tf, cam, light = cases["cavity_sphere"]

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tetra_convexify.core.lighting import Light, shade_segment
+from tetra_convexify.core.optics.lighting import Light, shade_segment
 
 
 def values(n, sf, sb):

@@ -5,10 +5,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tetra_convexify.core.convexify_check import hull_defects, hull_depths
-from tetra_convexify.core.hull import point_triangle_distance
-from tetra_convexify.core.exterior import surface_volume
-from tetra_convexify.core.merge_cells import cell_thickness, merge_thin_cells
+from tetra_convexify.core.convexify.check import hull_defects, hull_depths
+from tetra_convexify.core.geometry.hull import point_triangle_distance
+from tetra_convexify.core.geometry.surfaces import surface_volume
+from tetra_convexify.core.convexify.merging import cell_thickness, merge_thin_cells
 
 CUT = 1000  # cut_base: labels from here on are cut faces (even: front side, odd: behind)
 
@@ -113,8 +113,8 @@ def test_contact_fill_covers_only_what_labelled_pieces_leave():
     (its piece labelled t), the rest of t lost its label, and cell X lies a hair above
     all of t on cut 0. X is credited with the three quarters W does not cover: t is covered
     exactly once, not once plus W's quarter again."""
-    from tetra_convexify.core.contacts import boundary_contacts
-    from tetra_convexify.core.tetmesh import TetMesh
+    from tetra_convexify.core.convexify.contacts import boundary_contacts
+    from tetra_convexify.core.mesh.tetmesh import TetMesh
 
     mesh = TetMesh(np.array([[0.0, 0, 0], [0, 2, 0], [2, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2, 3]]))  # positive
     t = int(np.flatnonzero(mesh.boundary_normals[:, 2] > 0.99)[0])

@@ -3,11 +3,11 @@ violations for convexified MPVO on every sample (while the baselines fail)."""
 import numpy as np
 import pytest
 
-from tetra_convexify.core.baselines import centroid_order, mpvo_nc_order
-from tetra_convexify.core.mpvo import mpvo_order
-from tetra_convexify.core.order_check import _segments, _tet_planes, check_order
-from tetra_convexify.core.sortgraph import build_sort_graph
-from tetra_convexify.core.tetmesh import TetMesh
+from tetra_convexify.core.visibility.baselines import centroid_order, mpvo_nc_order
+from tetra_convexify.core.visibility.mpvo import mpvo_order
+from tetra_convexify.core.visibility.order_check import _segments, _tet_planes, check_order
+from tetra_convexify.core.visibility.sortgraph import build_sort_graph
+from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_sample
 
 from test_sort import notched_block, oring_with_hole_cell, random_views
@@ -77,7 +77,7 @@ def convexified(name):
         elif name == "oring(hand)":
             _CACHE[name] = oring_with_hole_cell(2)
         else:
-            convexify = pytest.importorskip("tetra_convexify.core.convexify").convexify
+            from tetra_convexify.core.convexify.cutting import convexify
             mesh = make_sample(name, SAMPLE_SIZES[name])
             errors = []
             for exterior in ("hull", "bbox"):

@@ -2,10 +2,9 @@
 import numpy as np
 import pytest
 
-from tetra_convexify.core.lighting import Light, shade_segment
-from tetra_convexify.core.preintegrate import (PreintegrationTable, default_ref_length, integrate_segments, l_from_prime,
-                                               l_prime, lookup, preintegrate)
-from tetra_convexify.core.transfer import TransferFunction
+from tetra_convexify.core.optics.lighting import Light, shade_segment
+from tetra_convexify.core.optics.preintegrate import PreintegrationTable, default_ref_length, integrate_segments, l_from_prime, l_prime, lookup, preintegrate
+from tetra_convexify.core.optics.transfer import TransferFunction
 
 # A smooth function and one with thin dense shells (the case pre-integration exists for).
 SMOOTH = TransferFunction([[0.0, 0.1, 0.2, 1.0, 0.2], [0.4, 0.2, 1.0, 0.4, 1.5], [0.7, 1.0, 0.9, 0.1, 0.6],

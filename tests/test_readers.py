@@ -7,11 +7,11 @@ import meshio
 import numpy as np
 import pytest
 
-from tetra_convexify.core.cell_split import split_cells
+from tetra_convexify.core.mesh.cell_split import split_cells
 from tetra_convexify.core.errors import MeshError
-from tetra_convexify.core.readers import MeshWarning, read_mesh
-from tetra_convexify.core.tetmesh import TetMesh, signed_volumes
-from tetra_convexify.core.writers import write_mesh
+from tetra_convexify.core.mesh.readers import MeshWarning, read_mesh
+from tetra_convexify.core.mesh.tetmesh import TetMesh, signed_volumes
+from tetra_convexify.core.mesh.writers import write_mesh
 
 
 def hex_grid(n=3, jitter=0.0, seed=0):

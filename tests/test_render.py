@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from tetra_convexify.core.camera import Camera
-from tetra_convexify.core.compositor import difference_image, render_image, render_order
-from tetra_convexify.core.fragments import compute_fragments
-from tetra_convexify.core.gradients import tet_gradients, vertex_gradients
+from tetra_convexify.core.cpu_render.compositor import difference_image, render_image, render_order
+from tetra_convexify.core.cpu_render.fragments import compute_fragments
+from tetra_convexify.core.mesh.gradients import tet_gradients, vertex_gradients
 from tetra_convexify.core.image_io import read_image, write_image
-from tetra_convexify.core.lighting import Light
-from tetra_convexify.core.reference_render import render_exact
-from tetra_convexify.core.tetmesh import TetMesh
-from tetra_convexify.core.transfer import TransferFunction
+from tetra_convexify.core.optics.lighting import Light
+from tetra_convexify.core.cpu_render.reference_render import render_exact
+from tetra_convexify.core.mesh.tetmesh import TetMesh
+from tetra_convexify.core.optics.transfer import TransferFunction
 from tetra_convexify.sample_scenes.gen_blocks import make_cube_grid
 
 A = np.array([1.0, 2.0, 3.0])  # the cube grid's field "linear" = A . x
@@ -338,9 +338,8 @@ def test_group_spans_are_composited_in_depth_order(scene):
 def test_mpvo_nc_on_a_concave_sample_shows_errors_where_it_should():
     """With the project's sorters: convexified MPVO matches the reference, MPVO-NC on a
     concave mesh does not, and its errors lie where its order contradicts the rays."""
-    baselines = pytest.importorskip("tetra_convexify.core.baselines")
-    convexify = pytest.importorskip("tetra_convexify.core.convexify")
-    sortgraph = pytest.importorskip("tetra_convexify.core.sortgraph")
+    from tetra_convexify.core.convexify import cutting as convexify
+    from tetra_convexify.core.visibility import sort as sorting, sortgraph
     keep = np.ones((5, 3, 4), dtype=bool)
     keep[1:4, 1:, 1:3] = False  # a deep slot
     mesh = make_cube_grid((5, 3, 4), keep)
@@ -353,7 +352,7 @@ def test_mpvo_nc_on_a_concave_sample_shows_errors_where_it_should():
     fr = compute_fragments(mesh, cam, "linear", with_gradients=False)
     res = {}
     for method in ("convex", "nc", "centroid"):
-        r = baselines.sort_view(method, mesh, graph, eye=eye)
+        r = sorting.sort_view(method, mesh, graph, eye=eye)
         img = render_order(mesh, cam, tf, r.order, r.group_spans, field="linear")
         res[method] = (difference_image(img, ref).ravel(), wrong_pixels(r.order, fr, 40 * 32))
     err, wrong = res["convex"]

@@ -8,7 +8,7 @@ axis theorem for tet pairs.
 import numpy as np
 import pytest
 
-from tetra_convexify.core.tetmesh import FACE_VERTS, TetMesh
+from tetra_convexify.core.mesh.tetmesh import FACE_VERTS, TetMesh
 from tetra_convexify.sample_scenes import gen_flow, gen_gears, gen_oring, gen_pinwheel, gen_shell
 from tetra_convexify.sample_scenes.generators import (
     SAMPLES, make_cube_grid, make_sample, pinwheel_view, size_for, tet_count,
@@ -320,7 +320,7 @@ def test_cavity_sphere_volume_within_inscribed_bounds():
 @pytest.mark.parametrize("size", [3, 4])
 def test_cavity_sphere_surfaces_are_convex(size):
     """Outer surface = its own convex hull, cavity = a convex hole (one imaginary cell)."""
-    from tetra_convexify.core.hull import closed_volume, convex_hull
+    from tetra_convexify.core.geometry.hull import closed_volume, convex_hull
 
     m = make_sample("cavity_sphere", size)
     faces = m.boundary_faces

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from blender_harness import blender_zip, run_in_blender  # noqa: F401  (session fixture)
-from tetra_convexify.core.compositor import render_image
-from tetra_convexify.core.readers import read_mesh
-from tetra_convexify.core.transfer import TransferFunction
+from tetra_convexify.core.cpu_render.compositor import render_image
+from tetra_convexify.core.mesh.readers import read_mesh
+from tetra_convexify.core.optics.transfer import TransferFunction
 from tetra_convexify.sample_scenes import views
 from tetra_convexify.sample_scenes.generators import make_sample
 
@@ -101,9 +101,9 @@ def test_artifact_view_shows_mpvo_nc_errors():
     """In the pinwheel's artifacts view MPVO-NC and the centroid sort really are wrong
     against the convexified order (same compositor, so only the order differs), by far more
     than the compositor itself differs from the exact renderer."""
-    from tetra_convexify.core.baselines import sort_view
-    from tetra_convexify.core.convexify import convexify
-    from tetra_convexify.core.sortgraph import build_sort_graph
+    from tetra_convexify.core.visibility.sort import sort_view
+    from tetra_convexify.core.convexify.cutting import convexify
+    from tetra_convexify.core.visibility.sortgraph import build_sort_graph
 
     mesh = make_sample("pinwheel_bars")
     graph = build_sort_graph(mesh, convexify(mesh))
@@ -145,7 +145,7 @@ def test_cells_as_tets_fill_each_imaginary_cell():
     """The fan tetrahedralisation of the convex cells (shrink 1) has exactly the cells'
     volumes, every tet positive."""
     from readme_images import cells_as_tets
-    from tetra_convexify.core.convexify import convexify
+    from tetra_convexify.core.convexify.cutting import convexify
 
     conv = convexify(make_sample("pinwheel_bars"))
     pts, tets, cell = cells_as_tets(conv, shrink=1.0)

@@ -6,13 +6,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tetra_convexify.core.baselines import centroid_order, mpvo_nc_order, sort_view
-from tetra_convexify.core.cycles import condensation_order, strongly_connected_components
-from tetra_convexify.core.mpvo import mpvo_order, oriented_edges
-from tetra_convexify.core.order_check import check_order
-from tetra_convexify.core.seams import match_seams
-from tetra_convexify.core.sortgraph import SEAM, TET_TET, SortGraph, build_sort_graph, with_extra_interfaces
-from tetra_convexify.core.tetmesh import TetMesh
+from tetra_convexify.core.visibility.baselines import centroid_order, mpvo_nc_order
+from tetra_convexify.core.visibility.sort import sort_view
+from tetra_convexify.core.graph import condensation_order, strongly_connected_components
+from tetra_convexify.core.visibility.mpvo import mpvo_order, oriented_edges
+from tetra_convexify.core.visibility.order_check import check_order
+from tetra_convexify.core.visibility.seams import match_seams
+from tetra_convexify.core.visibility.sortgraph import SEAM, TET_TET, SortGraph, build_sort_graph, with_extra_interfaces
+from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.sample_scenes.gen_grid import voxel_mesh_and_boxes
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_oring_seam, make_pinwheel_bars, pinwheel_view
 
@@ -224,7 +225,7 @@ def test_pinwheel_cycle_is_one_group_and_other_cells_keep_mpvo_order():
 
 
 def test_pinwheel_sample_convexified_has_the_cycle():
-    convexify = pytest.importorskip("tetra_convexify.core.convexify").convexify
+    from tetra_convexify.core.convexify.cutting import convexify
     mesh = make_pinwheel_bars(1)
     try:
         conv = convexify(mesh, candidates=5, seed=0)

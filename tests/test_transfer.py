@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from tetra_convexify.core.transfer import PRESETS, TransferFunction, suggest_density_scale
+from tetra_convexify.core.optics.transfer import PRESETS, TransferFunction, suggest_density_scale
 
 PTS = [[0.0, 0.0, 0.0, 1.0, 0.0], [2.0, 1.0, 0.5, 0.0, 4.0], [5.0, 0.2, 1.0, 0.3, 1.0]]
 

@@ -24,7 +24,7 @@ def main() -> int:
     out.mkdir(exist_ok=True)
     t0 = time.perf_counter()
     zip_path = built_zip()
-    from tetra_convexify.core.writers import write_mesh
+    from tetra_convexify.core.mesh.writers import write_mesh
     from tetra_convexify.sample_scenes.generators import make_sample
 
     mesh_path = out / "gears.vtu"

@@ -31,7 +31,7 @@ OFF = 1.0 / 255.0
 
 # ----------------------------------------------------------------------------- helpers
 def load_view_mesh(name: str, size=None, data_dir: Path = DATA):
-    from tetra_convexify.core.readers import read_mesh
+    from tetra_convexify.core.mesh.readers import read_mesh
     from tetra_convexify.sample_scenes.generators import make_sample
     from tetra_convexify.sample_scenes.views import view_preset
 
@@ -129,10 +129,10 @@ def artifacts_row(name: str, size=None, width: int = 288, height: int = 216, dat
     (per-pixel depth sort, exact integrals) and the convexified MPVO order through the same
     table compositor as the other orders, which isolates the sorting error from the
     pre-integration table's own error."""
-    from tetra_convexify.core.baselines import sort_view
-    from tetra_convexify.core.compositor import difference_image, render_image
-    from tetra_convexify.core.convexify import convexify
-    from tetra_convexify.core.sortgraph import build_sort_graph
+    from tetra_convexify.core.visibility.sort import sort_view
+    from tetra_convexify.core.cpu_render.compositor import difference_image, render_image
+    from tetra_convexify.core.convexify.cutting import convexify
+    from tetra_convexify.core.visibility.sortgraph import build_sort_graph
     from tetra_convexify.sample_scenes import views
 
     mesh = load_view_mesh(name, size, data_dir)
@@ -207,10 +207,10 @@ def cells_as_tets(conv, shrink: float = 0.85):
 
 def convex_panel(mesh, conv, camera, light=None):
     """Image of the mesh (faint grey) and its imaginary cells (solid colours)."""
-    from tetra_convexify.core.compositor import render_image
-    from tetra_convexify.core.lighting import Light
-    from tetra_convexify.core.tetmesh import TetMesh
-    from tetra_convexify.core.transfer import TransferFunction
+    from tetra_convexify.core.cpu_render.compositor import render_image
+    from tetra_convexify.core.optics.lighting import Light
+    from tetra_convexify.core.mesh.tetmesh import TetMesh
+    from tetra_convexify.core.optics.transfer import TransferFunction
 
     cpts, ctets, cell = cells_as_tets(conv)
     palette = np.array([[0.9, 0.35, 0.1], [0.15, 0.55, 0.95], [0.3, 0.85, 0.3], [0.95, 0.8, 0.15],
@@ -230,7 +230,7 @@ def convex_panel(mesh, conv, camera, light=None):
 
 
 def convexification_figure(out: Path, width: int = 288, height: int = 216) -> dict:
-    from tetra_convexify.core.convexify import convexify
+    from tetra_convexify.core.convexify.cutting import convexify
     from tetra_convexify.sample_scenes.generators import make_cube_grid, make_sample
     from tetra_convexify.sample_scenes.views import CameraSpec, camera_for
 
@@ -260,7 +260,7 @@ def convexification_figure(out: Path, width: int = 288, height: int = 216) -> di
 
 # ----------------------------------------------------------------------------- (c) gallery
 def gallery(out: Path, names=None, width: int = 240, height: int = 180, data_dir: Path = DATA) -> dict:
-    from tetra_convexify.core.compositor import render_image
+    from tetra_convexify.core.cpu_render.compositor import render_image
     from tetra_convexify.sample_scenes import views
 
     names = list(names or [n for n, v in views.VIEWS.items() if v.shippable])

@@ -28,7 +28,7 @@ def main(inp, outp):
     import gpu
 
     from tetra_convexify import gpu_draw
-    from tetra_convexify.core.tetmesh import TetMesh
+    from tetra_convexify.core.mesh.tetmesh import TetMesh
     from tetra_convexify.gpu_draw import handler, registry
     from tetra_convexify.gpu_draw.offscreen import read_offscreen
     from tetra_convexify.gpu_draw.registry import VolumeSource

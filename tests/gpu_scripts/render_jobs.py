@@ -26,7 +26,7 @@ def main(jobs_path, out_path):
     except Exception as e:  # GPUUnavailable, missing bpy, ...
         print(f"GPU_UNAVAILABLE: {type(e).__name__}: {e}")
         sys.exit(3)
-    from tetra_convexify.core.tetmesh import TetMesh
+    from tetra_convexify.core.mesh.tetmesh import TetMesh
     from tetra_convexify.gpu_draw.offscreen import render_matrices, render_offscreen
     from tetra_convexify.gpu_draw.renderer import VolumeRenderer
 

@@ -19,7 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .tetmesh import FACE_VERTS, TetMesh
+from ..mesh.tetmesh import FACE_VERTS, TetMesh
 
 TET_TET, TET_AUX, AUX_AUX, SEAM, EXTRA = 0, 1, 2, 3, 4
 KIND_NAMES = ("tet-tet", "tet-aux", "aux-aux", "seam", "extra")

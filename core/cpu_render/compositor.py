@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .camera import Camera
+from ..camera import Camera
 from .fragments import Fragments, iter_fragments, resolve_field
-from .lighting import as_light, shade_segment
-from .preintegrate import PreintegrationTable, default_ref_length, lookup, preintegrate
+from ..optics.lighting import as_light, shade_segment
+from ..optics.preintegrate import PreintegrationTable, default_ref_length, lookup, preintegrate
 from .reference_render import composite_sorted, render_exact, segment_light_dots
-from .transfer import TransferFunction
+from ..optics.transfer import TransferFunction
 
 _TABLE_CACHE: dict = {}
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .cell_split import CORNERS, split_cells
-from .errors import MeshError
+from ..errors import MeshError
 from .tetmesh import TetMesh, signed_volumes
 
 MESHIO_FORMATS = {".vtu": "vtu", ".vtk": "vtk", ".msh": "gmsh", ".mesh": "medit", ".node": "tetgen", ".ele": "tetgen"}

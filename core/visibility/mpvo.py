@@ -17,14 +17,13 @@ component's cells are emitted contiguously, as a group that renderers draw exact
 pixel (depth sort of the group's fragments); cells outside groups keep MPVO order.
 """
 from __future__ import annotations
-
 import time
 from dataclasses import dataclass, field
-
 import numpy as np
-
-from .cycles import gather_ranges, strongly_connected_components
+from ..graph import gather_ranges, strongly_connected_components
 from .sortgraph import TET_TET, SortGraph
+from ..camera import view_vector
+
 
 _ROW4 = np.dtype((np.void, 16))  # four int32 as one item: 1-D gathers are much faster than 2-D
 
@@ -111,21 +110,6 @@ def _kernel(graph: SortGraph) -> SortKernel:
         k = SortKernel(graph)
         graph.__dict__["_sort_kernel"] = k  # cache on the (frozen) graph
     return k
-
-
-def view_vector(eye=None, direction=None):
-    """Validate the view: returns (kind, vector) with kind 'eye' or 'direction'."""
-    if (eye is None) == (direction is None):
-        raise ValueError("give exactly one of eye (perspective) or direction (orthographic)")
-    v = np.asarray(eye if eye is not None else direction, dtype=np.float64).ravel()
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"view {'eye' if eye is not None else 'direction'} must be 3 finite numbers, got {v}")
-    if direction is not None:
-        norm = np.linalg.norm(v)
-        if norm == 0:
-            raise ValueError("view direction must not be zero")
-        v = v / norm
-    return ("eye" if eye is not None else "direction"), v
 
 
 def orient(graph: SortGraph, eye=None, direction=None) -> np.ndarray:

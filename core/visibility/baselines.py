@@ -19,18 +19,16 @@ mpvo_nc_order: Williams' MPVO for non-convex meshes (MPVONC), vectorised. Exactl
        order of the tet graph; only the missing boundary relations can be wrong.
 """
 from __future__ import annotations
-
 import time
-
 import numpy as np
-
-from .cycles import gather_ranges
-from .mpvo import SortResult, _bytesum, _finish, _kernel, _toposort, mpvo_order, orient, view_vector
+from ..graph import gather_ranges
+from .mpvo import SortResult, _bytesum, _finish, _kernel, _toposort, orient
+from ..camera import view_vector
 from .sortgraph import SortGraph, build_sort_graph
-from .tetmesh import TetMesh
+from ..mesh.tetmesh import TetMesh
+
 
 NC_BATCHES = 255
-METHODS = ("convex", "nc", "centroid")
 
 
 def centroid_depth(mesh: TetMesh, eye=None, direction=None) -> np.ndarray:
@@ -101,17 +99,3 @@ def mpvo_nc_order(graph_or_mesh, eye=None, direction=None, mesh: TetMesh | None 
         np.minimum.at(batch, owner, batch[tgt])
     seq = seq[np.argsort(batch[seq], kind="stable")]
     return _finish(graph, mesh, seq, node_groups, t0, "nc", len(levels))
-
-
-def sort_view(method: str, mesh: TetMesh, graph: SortGraph | None = None, eye=None, direction=None) -> SortResult:
-    """One entry point for the three orders. ``graph`` is needed for "convex" (built
-    from the convexification) and optional for "nc" (its tet part is used)."""
-    if method == "convex":
-        if graph is None:
-            raise ValueError("method 'convex' needs the sort graph of the convexified mesh")
-        return mpvo_order(graph, eye=eye, direction=direction, mesh=mesh, method="convex")
-    if method == "nc":
-        return mpvo_nc_order(graph if graph is not None else mesh, eye=eye, direction=direction, mesh=mesh)
-    if method == "centroid":
-        return centroid_order(mesh, eye=eye, direction=direction)
-    raise ValueError(f"unknown sort method {method!r}; choose one of {', '.join(METHODS)}")

@@ -128,3 +128,40 @@ def condensation_order(n: int, src, dst):
     levels, indeg = kahn_levels(k, cs[between], cd[between])
     assert not indeg.any(), "condensation must be acyclic"
     return labels, levels
+
+
+# ---- small graph helper ----------------------------------------------------
+def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Component label (smallest member index) of n nodes joined by edges a[i]-b[i].
+
+    Min-label propagation with pointer jumping: a few vectorised sweeps, no loop per node.
+    """
+    lab = np.arange(n, dtype=np.int64)
+    a = np.asarray(a, dtype=np.int64)
+    b = np.asarray(b, dtype=np.int64)
+    if len(a) == 0:
+        return lab
+    while True:
+        la, lb = lab[a], lab[b]
+        m = np.minimum(la, lb)
+        new = lab.copy()
+        np.minimum.at(new, la, m)
+        np.minimum.at(new, lb, m)
+        new = new[new]  # pointer jumping: follow labels to their roots
+        new = new[new]
+        if np.array_equal(new, lab):
+            return lab
+        lab = new
+
+
+def _pair_join(key_a: np.ndarray, key_b: np.ndarray):
+    """All index pairs (i, j) with key_a[i] == key_b[j] (a vectorised equi-join)."""
+    ob = np.argsort(key_b, kind="stable")
+    kb = key_b[ob]
+    lo = np.searchsorted(kb, key_a, side="left")
+    hi = np.searchsorted(kb, key_a, side="right")
+    cnt = hi - lo
+    i = np.repeat(np.arange(len(key_a)), cnt)
+    start = np.repeat(lo, cnt)
+    within = np.arange(len(i)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    return i, ob[start + within]

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exterior import triangle_planes
+from ..geometry.triangles import triangle_planes
 
 SHORT_RTOL = 1e-9  # a triangle whose labelled pieces fall short by more than this gets a fill
 
 
 def _plane_frame(planes: np.ndarray):
-    from .polyhedra import plane_basis
+    from ..geometry.polygons import plane_basis
 
     u, w = plane_basis(planes[:, :3])
     return -planes[:, 3:4] * planes[:, :3], u, w
@@ -126,7 +126,7 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     if not len(row):
         return key, area
     org, u, w = _plane_frame(cut_planes[pk[row]])
-    from .polyhedra import convex_overlap_area
+    from ..geometry.polygons import convex_overlap_area
 
     ov = convex_overlap_area(_in_plane(tp, org, u, w), _in_plane(bp, org, u, w))
     # minus what labelled pieces of t already cover under it: a thin cell lying on t

@@ -154,7 +154,7 @@ class TetMesh:
     @cached_property
     def hull_volume(self) -> float:
         """Volume of the convex hull of the boundary vertices."""
-        from .hull import closed_volume, convex_hull
+        from ..geometry.hull import closed_volume, convex_hull
 
         return closed_volume(*convex_hull(self.points[np.unique(self.boundary_faces)]))
 

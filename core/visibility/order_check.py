@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .tetmesh import FACE_VERTS, TetMesh
+from ..mesh.tetmesh import FACE_VERTS, TetMesh
 
 
 @dataclass
@@ -121,7 +121,7 @@ def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int 
     resolution: rays per side of each camera image (perspective views from inside the
     mesh's bounds use six cube-map faces). groups: cyclic groups whose internal pairs
     are exempt. tol: relative to the bounding-box diagonal, for touching segments."""
-    from .mpvo import view_vector
+    from ..camera import view_vector
 
     kind, v = view_vector(eye, direction)
     m = mesh.n_tets

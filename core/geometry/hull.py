@@ -203,11 +203,6 @@ def _samples(p: np.ndarray) -> np.ndarray:
     return np.concatenate([p.reshape(-1, 3), 0.5 * (p + p[:, [1, 2, 0]]).reshape(-1, 3), p.mean(axis=1)])
 
 
-def _samples(p: np.ndarray) -> np.ndarray:
-    """Vertices, edge midpoints and centroids of triangles p (t, 3, 3)."""
-    return np.concatenate([p.reshape(-1, 3), 0.5 * (p + p[:, [1, 2, 0]]).reshape(-1, 3), p.mean(axis=1)])
-
-
 def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) -> float:
     """How far a closed surface and its convex hull's surface are apart, both ways, measured
     at vertices, edge midpoints and triangle centroids: 0 for a convex surface (it is its
@@ -215,7 +210,7 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
     sliver from the hull's side. Unlike the planes of its triangles, which a dent a micron
     deep can tilt far off, this measures how non-convex the shape is. With ``limit``, stops
     as soon as the gap is known to exceed it."""
-    from .exterior import sliver_mask, triangle_planes
+    from .triangles import sliver_mask, triangle_planes
 
     try:
         hv, ht = convex_hull(verts)

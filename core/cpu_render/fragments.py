@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import Camera
-from .gradients import mesh_vertex_gradients
+from ..camera import Camera
+from ..mesh.gradients import mesh_vertex_gradients
 
 
 @dataclass

@@ -11,28 +11,37 @@ plane are snapped onto it first. The reflex count falls strictly along every pat
 split tree, so the loop ends.
 """
 from __future__ import annotations
-
 import time
-
 import numpy as np
-
 from .cut_selection import convexity_violators, reflex_edges, score_planes
-from .hull import hull_gap
-from .merge_cells import merge_thin_cells
-from .exterior import Exterior, exterior_volume, from_manifold, group_shells, surface_volume, to_manifold, triangle_planes
-from .polyhedra import Convexification, build_convexification
-from .tetmesh import TetMesh
+from ..geometry.hull import hull_gap
+from .merging import merge_thin_cells
+from .exterior import Exterior, exterior_volume
+from ..geometry.manifold_io import group_shells, to_manifold
+from ..geometry.surfaces import surface_volume
+from ..geometry.triangles import triangle_planes
+from .result import Convexification
+from .assembly import build_convexification
+from ..mesh.tetmesh import TetMesh
+from .result import ConvexifyCancelled
+
 
 REFLEX_RTOL = 1e-6   # reflex / coplanar tolerance, relative to the mesh diagonal (above float32 noise)
+
+
 SNAP_RTOL = 1e-10    # vertices this close to a cutting plane are moved onto it
+
+
 MAX_STALL = 2        # cuts along one branch that may leave a piece's reflex count unchanged
+
+
 BRUTE_MAX_TRIS = 5000  # pieces up to this size get the brute-force convexity check
+
+
 HULL_GAP_MAX_TRIS = 600  # smaller pieces with violators ask their hull whether they are convex
+
+
 EXTRA_TRIES = 16     # candidates tried beyond the k sampled when none of those is accepted
-
-
-class ConvexifyCancelled(Exception):
-    """Raised when ``should_cancel()`` returned True during convexification."""
 
 
 def _components(man, label: int, min_vol: float):

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exterior import manifold_edge_pairs, triangle_planes
+from ..geometry.surfaces import manifold_edge_pairs
+from ..geometry.triangles import triangle_planes
 
 
 def reflex_edges(verts: np.ndarray, tris: np.ndarray, tol: float):

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .tetmesh import TetMesh
+from ..mesh.tetmesh import TetMesh
 
 
 def _gap_cluster(values: np.ndarray, tol: float) -> np.ndarray:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from .contacts import on_container as triangles_on_container
-from .polyhedra import CUT, Convexification, _pair_join
+from .result import CUT, Convexification
+from ..graph import _pair_join
 
 
 def _rows(offsets: np.ndarray) -> np.ndarray:
@@ -88,7 +89,7 @@ def _tri_areas(conv: Convexification) -> np.ndarray:
 def hull_defects(conv: Convexification, cells: np.ndarray) -> np.ndarray:
     """Hull volume minus cell volume per cell (0 for a convex cell). A loop over the few cells
     the face-plane test flagged; the exact hull (QuickHull alone drops points near a face)."""
-    from .hull import closed_volume, convex_hull
+    from ..geometry.hull import closed_volume, convex_hull
 
     defect = np.zeros(len(cells))
     for k, c in enumerate(cells):  # the flagged cells only
@@ -123,7 +124,7 @@ def overlap_volume(mesh) -> float:
 
 def hull_depths(conv: Convexification, cells: np.ndarray) -> np.ndarray:
     """``hull_gap`` of each of the given cells (a loop over the few flagged cells)."""
-    from .hull import hull_gap
+    from ..geometry.hull import hull_gap
 
     return np.array([hull_gap(conv.cell_verts(c), conv.cell_triangles(c)) for c in cells])
 
@@ -220,7 +221,7 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     seam = np.zeros(len(tri_area), dtype=bool)
     cand = np.flatnonzero(~on_container & (covered == 0))
     if len(cand):
-        from .exterior import winding_number
+        from ..geometry.surfaces import winding_number
 
         probe = mesh.points[mesh.boundary_faces[cand]].mean(axis=1) + 1e-6 * scale * mesh.boundary_normals[cand]
         wn = np.array([winding_number(mesh.points, mesh.boundary_faces, p) for p in probe])  # few probes

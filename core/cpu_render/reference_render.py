@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .camera import Camera
+from ..camera import Camera
 from .fragments import Fragments, iter_fragments
-from .lighting import Light, as_light, shade_exact, shade_segment
-from .preintegrate import integrate_segments
-from .transfer import TransferFunction
+from ..optics.lighting import Light, as_light, shade_exact, shade_segment
+from ..optics.preintegrate import integrate_segments
+from ..optics.transfer import TransferFunction
 
 
 def composite_sorted(pixel: np.ndarray, rgb: np.ndarray, tau: np.ndarray, n_pixels: int) -> np.ndarray:

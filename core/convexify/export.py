@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .polyhedra import Convexification
+from .result import Convexification
 
 SCENE_FORMATS = {".obj": "obj", ".gltf": "gltf", ".glb": "glb"}
 SINGLE_FORMATS = {".ply": "ply", ".stl": "stl"}

@@ -14,7 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from .cut_selection import convexity_violators, reflex_edges
-from .exterior import from_manifold, surface_volume, to_manifold, triangle_planes
+from ..geometry.manifold_io import from_manifold, to_manifold
+from ..geometry.surfaces import surface_volume
+from ..geometry.triangles import triangle_planes
 
 
 MAX_TRIES = 6  # unions tried per thin cell
@@ -81,7 +83,7 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
     merged = 0
     while queue:  # loop over thin cells
         if should_cancel is not None and should_cancel():
-            from .convexify import ConvexifyCancelled
+            from .result import ConvexifyCancelled
 
             raise ConvexifyCancelled("convexification cancelled")
         w = int(queue.pop(0))

@@ -1,0 +1,200 @@
+"""The exterior volume: convex hull (or bounding box) minus the mesh's solid, in float64.
+
+Every exterior triangle carries a label that traces it back to where it came from:
+``0 <= label < b`` is the mesh boundary triangle ``mesh.boundary_faces[label]``;
+``b <= label < b + n_container`` is container face ``label - b`` (a hull plane or a box
+side, see ``Exterior.container_planes``). The labels travel through manifold3d as
+``face_id``, which survives booleans and ``split_by_plane``.
+
+Overlapping tets. A mesh whose tets overlap (comb: two hexes folded in the source grid, so a
+reader-reoriented tet lies inside its neighbour) has no exterior of volume container minus
+``mesh.volume``: the sum of tet volumes counts the doubly covered space twice. The exterior
+here is the container minus the exact union of the tets, the only region imaginary cells can
+fill without overlapping the mesh. ``Exterior.overlap_volume`` (``mesh.volume`` minus that
+union) and ``Exterior.folded_pairs`` (the tets either side of each folded face) say where and
+by how much; the invariant that holds is ``volume == container_volume - solid_volume``.
+"""
+from __future__ import annotations
+import numpy as np
+from .triangles import sliver_mask, triangle_planes
+from ..graph import connected_components
+
+
+def edge_keys(tris: np.ndarray):
+    """Directed half-edges of triangles: (start, end, triangle, corner), corner = start's slot."""
+    t = len(tris)
+    start = tris.reshape(-1)
+    end = tris[:, [1, 2, 0]].reshape(-1)
+    tri = np.repeat(np.arange(t, dtype=np.int64), 3)
+    corner = np.tile(np.arange(3, dtype=np.int64), t)
+    return start, end, tri, corner
+
+
+def undirected_edge_groups(start: np.ndarray, end: np.ndarray, n_verts: int):
+    """Group half-edges by their undirected edge: (order, new, grp, cnt) where ``order``
+    sorts the half-edges by edge, ``new`` marks the first of each group in that order,
+    ``grp`` is the group of each sorted half-edge and ``cnt`` the group sizes."""
+    key = np.minimum(start, end) * n_verts + np.maximum(start, end)
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    new = np.ones(len(sk), dtype=bool)
+    new[1:] = sk[1:] != sk[:-1]
+    grp = np.cumsum(new) - 1
+    return order, new, grp, np.bincount(grp)
+
+
+def manifold_edge_pairs(tris: np.ndarray, n_verts: int):
+    """Pairs of half-edges (h1, h2) forming manifold edges: the undirected edge is used by
+    exactly two half-edges running in opposite directions. Half-edge h = 3*tri + corner."""
+    start, end, _, _ = edge_keys(tris)
+    order, new, grp, cnt = undirected_edge_groups(start, end, n_verts)
+    first = np.flatnonzero(new)
+    two = np.flatnonzero(cnt == 2)
+    h1, h2 = order[first[two]], order[first[two] + 1]
+    ok = start[h1] == end[h2]  # opposite directions: consistently oriented
+    return h1[ok], h2[ok]
+
+
+def nonmanifold_edge_pairs(verts: np.ndarray, tris: np.ndarray):
+    """Pair the half-edges of edges used by more than two triangles (cells touching along
+    an edge): sorted by angle around the edge, each triangle pairs with its neighbour on
+    the solid side (behind its outward normal), so every pair bounds one solid wedge."""
+    n = len(verts)
+    start, end, tri, _ = edge_keys(tris)
+    lo, hi = np.minimum(start, end), np.maximum(start, end)
+    order, new, grp, cnt = undirected_edge_groups(start, end, n)
+    sel = cnt[grp] > 2
+    if not sel.any():
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    h = order[sel]
+    g = grp[sel]
+    t = tri[h]
+    a, b = verts[lo[h]], verts[hi[h]]
+    axis = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    far = verts[tris[t, (h % 3 + 2) % 3]]
+    r = far - a
+    r -= np.einsum("ij,ij->i", r, axis)[:, None] * axis
+    # a common radial frame per edge: the first triangle's radial direction
+    first = np.searchsorted(g, g)
+    ref_u = r[first] / np.linalg.norm(r[first], axis=1, keepdims=True)
+    ref_w = np.cross(axis, ref_u)
+    theta = np.arctan2(np.einsum("ij,ij->i", r, ref_w), np.einsum("ij,ij->i", r, ref_u))
+    o = np.lexsort((theta, g))
+    h, g, t, r, axis = h[o], g[o], t[o], r[o], axis[o]
+    p = verts[tris[t]]
+    nrm = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    towards_increasing = np.einsum("ij,ij->i", nrm, np.cross(axis, r)) > 0
+    gstart = np.searchsorted(g, g)
+    gend = np.searchsorted(g, g, side="right")
+    idx = np.arange(len(h))
+    prev = np.where(idx == gstart, gend - 1, idx - 1)
+    # solid lies towards decreasing angle of such a face: between it and its predecessor
+    s = np.flatnonzero(towards_increasing)
+    return h[s], h[prev[s]]
+
+
+def split_nonmanifold_vertices(verts: np.ndarray, tris: np.ndarray):
+    """Make a closed triangle surface manifold by giving every fan of triangles around a
+    vertex its own copy of that vertex (cells touching along an edge or at a vertex).
+
+    Returns (verts', tris', source_vertex) where source_vertex maps new to old vertices.
+    """
+    n = len(verts)
+    h1, h2 = manifold_edge_pairs(tris, n)
+    g1, g2 = nonmanifold_edge_pairs(verts, tris)
+    h1, h2 = np.concatenate([h1, g1]), np.concatenate([h2, g2])
+    # Wedge w = 3*tri + corner sits at vertex tris[tri, corner]. Across a manifold edge
+    # (u -> v in t1, v -> u in t2) the wedges at u and at v of both triangles are one fan.
+    t1, c1 = h1 // 3, h1 % 3
+    t2, c2 = h2 // 3, h2 % 3
+    w_u1 = 3 * t1 + c1            # start of h1 = u
+    w_v2 = 3 * t2 + c2            # start of h2 = v
+    w_v1 = 3 * t1 + (c1 + 1) % 3  # end of h1 = v
+    w_u2 = 3 * t2 + (c2 + 1) % 3  # end of h2 = u
+    comp = connected_components(3 * len(tris), np.concatenate([w_u1, w_v1]), np.concatenate([w_u2, w_v2]))
+    vert_of_wedge = tris.reshape(-1)
+    # one new vertex per (old vertex, fan); the fan containing the vertex's first wedge keeps order stable
+    key = np.stack([vert_of_wedge, comp], axis=1)
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    return verts[uniq[:, 0]], inv.reshape(-1, 3).astype(np.int64), uniq[:, 0]
+
+
+def surface_volume(verts: np.ndarray, tris: np.ndarray) -> float:
+    """Enclosed volume, taken about the first vertex to avoid cancellation far from 0."""
+    if len(tris) == 0:
+        return 0.0
+    p = verts[tris] - verts[tris[0, 0]]
+    return float(np.einsum("ij,ij->i", np.cross(p[:, 0], p[:, 1]), p[:, 2]).sum() / 6.0)
+
+
+def winding_number(verts: np.ndarray, tris: np.ndarray, p: np.ndarray) -> float:
+    """Generalised winding number of closed surface (verts, tris) around point p."""
+    a, b, c = (verts[tris[:, i]] - p for i in range(3))
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    num = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la + np.einsum("ij,ij->i", c, a) * lb
+    return float(np.arctan2(num, den).sum() / (2 * np.pi))
+
+
+def split_shells(verts: np.ndarray, tris: np.ndarray, labels: np.ndarray) -> list:
+    """The vertex-connected shells of a triangle mesh as (verts, tris, labels) each, what
+    manifold3d's decompose gives, found in one vectorised pass (decompose copies the whole
+    mesh per shell: quadratic on an exterior of thousands of pits)."""
+    if len(tris) == 0:
+        return []
+    comp = connected_components(len(verts), np.concatenate([tris[:, 0], tris[:, 1]]),
+                                np.concatenate([tris[:, 1], tris[:, 2]]))
+    tc = comp[tris[:, 0]]
+    order = np.argsort(tc, kind="stable")
+    bounds = np.flatnonzero(np.r_[True, tc[order][1:] != tc[order][:-1], True])
+    out = []
+    for s0, s1 in zip(bounds[:-1], bounds[1:]):  # a loop over shells, each sliced once
+        sel = order[s0:s1]
+        vid, t = np.unique(tris[sel], return_inverse=True)
+        out.append((verts[vid], t.reshape(-1, 3).astype(np.int64), labels[sel]))
+    return out
+
+
+def flat_groups(verts: np.ndarray, tris: np.ndarray, tol: float) -> np.ndarray:
+    """Group label per triangle: triangles joined across edges where each one's far vertex
+    lies within ``tol`` of the other's plane and the normals agree (coplanar faces of a
+    convex surface). Slivers (altitude below tol / 1000) have no reliable plane: each joins
+    the neighbouring group whose plane fits its vertices best."""
+    n, d, area = triangle_planes(verts, tris)
+    h1, h2 = manifold_edge_pairs(tris, len(verts))
+    t1, t2 = h1 // 3, h2 // 3
+    far2 = tris[t2, (h2 % 3 + 2) % 3]
+    far1 = tris[t1, (h1 % 3 + 2) % 3]
+    sliver = sliver_mask(verts, tris, 1e-3 * tol)
+    flat = (np.abs(np.einsum("ij,ij->i", n[t1], verts[far2]) + d[t1]) <= tol) & (
+        np.abs(np.einsum("ij,ij->i", n[t2], verts[far1]) + d[t2]) <= tol
+    ) & (np.einsum("ij,ij->i", n[t1], n[t2]) > 1 - 1e-6) & ~sliver[t1] & ~sliver[t2]
+    lab = connected_components(len(tris), t1[flat], t2[flat])
+    if not sliver.any():
+        return lab
+    # group planes from the reliable triangles
+    gn = np.zeros((len(tris), 3))
+    np.add.at(gn, lab[~sliver], n[~sliver] * area[~sliver, None])
+    gc = np.zeros((len(tris), 3))
+    np.add.at(gc, lab[~sliver], verts[tris[~sliver]].mean(axis=1) * area[~sliver, None])
+    ga = np.bincount(lab[~sliver], weights=area[~sliver], minlength=len(tris))
+    ok = ga > 0
+    gn[ok] /= np.linalg.norm(gn[ok], axis=1, keepdims=True)
+    gc[ok] /= ga[ok, None]
+    gd = -np.einsum("ij,ij->i", gn, gc)
+    a = np.concatenate([t1, t2])
+    b = np.concatenate([t2, t1])
+    known = ~sliver
+    for _ in range(8):  # a few sweeps: chains of slivers are short
+        m = ~known[a] & known[b]
+        if not m.any():
+            break
+        s_, g = a[m], lab[b[m]]
+        fit = np.abs(np.einsum("ikj,ij->ik", verts[tris[s_]], gn[g]) + gd[g, None]).max(axis=1)
+        o = np.lexsort((fit, s_))
+        first = np.ones(len(o), dtype=bool)
+        first[1:] = s_[o][1:] != s_[o][:-1]
+        lab[s_[o][first]] = g[o][first]
+        known[s_[o][first]] = True
+    return lab
