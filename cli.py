@@ -120,7 +120,8 @@ def cmd_sort(args):
         np.save(args.out, np.asarray(mesh.cell_ids[res.order], dtype=np.int64))
     return {
         "file": str(args.mesh), "method": args.method, "tets": mesh.n_tets,
-        "aux_cells": int(conv.n_cells) if conv is not None else 0,
+        "imaginary_cells": int(conv.n_cells) if conv is not None else 0,
+        "aux_cells": int(conv.n_cells) if conv is not None else 0,  # the old name, for one release
         "cyclic_groups": [mesh.cell_ids[g].tolist() for g in res.groups],
         "sort_ms": 1000 * float(np.median(times)), "repeat": args.repeat,
         **({"out": str(args.out)} if args.out else {}),

@@ -1,4 +1,4 @@
-"""Convexification benchmark (issue 3 item 7): aux cells, faces per cell and time for
+"""Convexification benchmark (issue 3 item 7): imaginary cells, faces per cell and time for
 k = 1, 5, 10, 20 on the samples and the real meshes, the paper's plain crossing count as a
 baseline next to our reflex-edge bonus, and time against boundary-face count.
 
@@ -48,8 +48,8 @@ def run(mesh, label, ks, exterior="hull", check=False, paper=False):
             sec = time.perf_counter() - t
             row = {
                 "mesh": label, "exterior": exterior, "k": k, "heuristic": "bonus" if bonus else "paper",
-                "tets": mesh.n_tets, "boundary_faces": len(mesh.boundary_faces), "aux_cells": conv.n_cells,
-                "aux_pct_of_tets": round(100.0 * conv.n_cells / mesh.n_tets, 2),
+                "tets": mesh.n_tets, "boundary_faces": len(mesh.boundary_faces), "imaginary_cells": conv.n_cells,
+                "imaginary_pct_of_tets": round(100.0 * conv.n_cells / mesh.n_tets, 2),
                 "faces_per_cell": round(conv.faces_per_cell, 2), "cuts": conv.cuts, "seconds": round(sec, 2),
             }
             if check:
@@ -83,7 +83,7 @@ def scaling(sizes):
         sec = time.perf_counter() - t
         model = b * np.log2(b) ** 2
         base = base or sec / model
-        print(json.dumps({"grid": n, "tets": mesh.n_tets, "boundary_faces": b, "aux_cells": conv.n_cells,
+        print(json.dumps({"grid": n, "tets": mesh.n_tets, "boundary_faces": b, "imaginary_cells": conv.n_cells,
                           "seconds": round(sec, 2), "seconds_per_blog2b_vs_first": round(sec / model / base, 2)}),
               flush=True)
 

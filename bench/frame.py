@@ -130,7 +130,7 @@ def bench_size(n_cubes, width, height, frames, tunnel=False):
     t_pack = time.perf_counter() - t
     sort_name, sort, t_graph = make_sorter(mesh, conv)
     if tunnel:
-        sort_name += " tunnel+aux"
+        sort_name += " tunnel+imaginary"
     target = np.array([0.5, 0.5, 0.5])
     off = gpu.types.GPUOffScreen(width, height, format="RGBA16F")
     rows = {k: [] for k in ("sort", "index", "upload", "draw", "ibo", "st")}

@@ -141,7 +141,7 @@ def main(argv=None):
     sizes = args.sizes or ([10_000, 100_000] if args.quick else [10_000, 30_000, 100_000, 300_000, 1_000_000])
     n_views = args.views or (4 if args.quick else 8)
     print(f"per-view sort, median of {n_views} views; Mc/s = million tets per second")
-    head = (f"{'conv':>9} {'tets':>9} {'aux':>6} {'lvls':>5} {'build s':>7} | {'convex':>14} {'plain':>14} {'nc':>14} "
+    head = (f"{'conv':>9} {'tets':>9} {'imag':>6} {'lvls':>5} {'build s':>7} | {'convex':>14} {'plain':>14} {'nc':>14} "
             f"{'centroid':>14} {'vtk':>14} | {'vtk/convex':>10} {'convex/nc':>9} {'convex/plain':>12}")
     print(head)
     print("-" * len(head))
@@ -149,7 +149,7 @@ def main(argv=None):
     for n, kind in ((n, kind) for n in sizes for kind in kinds):
         mesh, graph, build, med, lv = bench_one(n, n_views, kind)
         cell = lambda k: f"{med[k] * 1e3:6.1f}ms {mesh.n_tets / med[k] / 1e6:5.2f}"  # noqa: E731
-        print(f"{kind:>9} {mesh.n_tets:9d} {graph.n_aux:6d} {lv:5d} {build:7.2f} | {cell('convex')} {cell('plain')} "
+        print(f"{kind:>9} {mesh.n_tets:9d} {graph.n_imaginary:6d} {lv:5d} {build:7.2f} | {cell('convex')} {cell('plain')} "
               f"{cell('nc')} {cell('centroid')} {cell('vtk')} | {med['vtk'] / med['convex']:10.2f} "
               f"{med['convex'] / med['nc']:9.2f} {med['convex'] / med['plain']:12.2f}", flush=True)
 

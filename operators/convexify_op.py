@@ -67,8 +67,8 @@ class TETRA_OT_convexify(NeedsActiveTetra, bpy.types.Operator):
 
         refresh_object(ob)
         stt = conv.stats()
-        self.report({"INFO"}, f"Convexified {ob.name}: {stt['aux_cells']} imaginary cells, "
-                              f"{stt['aux_faces_mean']:.1f} faces per cell, {stt['cuts']} cuts, {stt['seconds']:.1f} s")
+        self.report({"INFO"}, f"Convexified {ob.name}: {stt['imaginary_cells']} imaginary cells, "
+                              f"{stt['imaginary_faces_mean']:.1f} faces per cell, {stt['cuts']} cuts, {stt['seconds']:.1f} s")
         return {"FINISHED"}
 
     @reported

@@ -40,7 +40,7 @@ class TETRA_OT_export_exterior(NeedsConvexification, bpy.types.Operator, ExportH
         except Exception as e:  # status bar, never a traceback
             self.report({"ERROR"}, f"{path}: export failed: {type(e).__name__}: {e}")
             return {"CANCELLED"}
-        self.report({"INFO"}, f"Wrote {conv.stats()['aux_cells']} imaginary cells to {path}")
+        self.report({"INFO"}, f"Wrote {conv.stats()['imaginary_cells']} imaginary cells to {path}")
         return {"FINISHED"}
 
 

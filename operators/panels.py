@@ -60,8 +60,8 @@ class VIEW3D_PT_tetra_convexify(TetraSubPanel, bpy.types.Panel):
         if stats is None:
             box.label(text="Not convexified yet: the exact order needs it")
         else:
-            box.label(text=f"Imaginary cells: {int(stats.get('aux_cells', 0)):,}")
-            box.label(text=f"Faces per cell: {float(stats.get('aux_faces_mean', 0.0)):.1f}")
+            box.label(text=f"Imaginary cells: {int(stats.get('imaginary_cells', 0)):,}")
+            box.label(text=f"Faces per cell: {float(stats.get('imaginary_faces_mean', 0.0)):.1f}")
             box.label(text=f"Cuts: {int(stats.get('cuts', 0)):,}  ({float(stats.get('seconds', 0.0)):.1f} s)")
             from .volume_source import last_sort_info
 

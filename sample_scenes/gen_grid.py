@@ -155,13 +155,13 @@ def voxel_mesh_and_boxes(keep):
     keep = np.asarray(keep, dtype=bool)
     mesh = make_cube_grid(keep.shape, keep=keep)
     empty = ~keep
-    aux_id = np.full(keep.shape, -1)
-    aux_id[empty] = np.arange(int(empty.sum()))
+    imaginary_id = np.full(keep.shape, -1)
+    imaginary_id[empty] = np.arange(int(empty.sum()))
     vox = np.floor(mesh.centroids[mesh.boundary_tet]).astype(int)
     nb = vox + np.rint(mesh.boundary_normals).astype(int)
     inside = np.all((nb >= 0) & (nb < keep.shape), axis=1)
     cell = np.full(len(nb), -1)
-    cell[inside] = aux_id[tuple(nb[inside].T)]
+    cell[inside] = imaginary_id[tuple(nb[inside].T)]
     tri = np.flatnonzero(cell >= 0)
     pairs, planes = [], []
     for k in range(3):
@@ -172,7 +172,7 @@ def voxel_mesh_and_boxes(keep):
         both = np.argwhere(empty[tuple(sl)] & empty[tuple(sh)])
         other = both.copy()
         other[:, k] += 1
-        pairs.append(np.c_[aux_id[tuple(both.T)], aux_id[tuple(other.T)]])
+        pairs.append(np.c_[imaginary_id[tuple(both.T)], imaginary_id[tuple(other.T)]])
         pl = np.zeros((len(both), 4))
         pl[:, k] = 1.0
         pl[:, 3] = -(both[:, k] + 1.0)

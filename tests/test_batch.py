@@ -31,8 +31,8 @@ def test_batch_folder(tmp_path):
     assert "truncated" in by_name["broken"]["error"]
     block, cube = by_name["block"], by_name["cube"]
     assert block["tets"] == make_sample("tunnel_block", 2).n_tets and not block["convex"]
-    assert cube["convex"] and cube["convexify"]["aux_cells"] == 0 and "exterior_file" not in cube
-    assert block["convexify"]["aux_cells"] > 0 and Path(block["exterior_file"]).is_file()
+    assert cube["convex"] and cube["convexify"]["imaginary_cells"] == 0 and "exterior_file" not in cube
+    assert block["convexify"]["imaginary_cells"] > 0 and Path(block["exterior_file"]).is_file()
     for m in (block, cube):
         assert len(m["frames"]) == 2
         for fr in m["frames"]:

@@ -163,7 +163,7 @@ def test_panel_and_operators(blender_zip, tmp_path):
     assert f"Imaginary cells: {res['n_cells']:,}" in labels("convexified")
     assert res["fitted"] == pytest.approx(res["field_range"])
     assert res["ramp_elements"] >= 2
-    assert res["stats"]["aux_cells"] == res["n_cells"] > 0
+    assert res["stats"]["imaginary_cells"] == res["n_cells"] > 0
     assert res["cell_objects"] == res["n_cells"]
     assert res["exploded_offset"] == pytest.approx(res["expected_offset"])
     assert res["cell_colours_distinct"] == res["n_cells"]

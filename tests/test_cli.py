@@ -87,11 +87,16 @@ def test_convexify_sort_and_render_commands(tmp_path):
     path = tmp_path / "block.off"
     write_mesh(make_sample("tunnel_block", 2), path)
     conv = cli("convexify", path, "--candidates", 3, "--export", tmp_path / "cells.glb")
-    for key in ("tets", "boundary_faces", "aux_cells", "aux_faces_mean", "cuts", "exterior_volume", "seconds"):
+    for key in ("tets", "boundary_faces", "imaginary_cells", "imaginary_faces_mean", "cuts", "exterior_volume",
+                "container_volume", "seconds"):
         assert key in conv
+    # the names earlier releases printed stay for one release, with the same values
+    for old, new in (("aux_cells", "imaginary_cells"), ("aux_faces_mean", "imaginary_faces_mean"),
+                     ("hull_volume", "container_volume")):
+        assert conv[old] == conv[new]
     import trimesh
 
-    assert len(trimesh.load(tmp_path / "cells.glb").geometry) == conv["aux_cells"] > 0
+    assert len(trimesh.load(tmp_path / "cells.glb").geometry) == conv["imaginary_cells"] > 0
     mesh = read_mesh(path)
     eye = mesh.bounds[1] + (mesh.bounds[1] - mesh.bounds[0])
     for method in ("convex", "nc", "centroid"):
@@ -102,7 +107,7 @@ def test_convexify_sort_and_render_commands(tmp_path):
         # A permutation of the file's tet ids (no tet dropped here, so ids = indices).
         assert sorted(order.tolist()) == list(range(mesh.n_tets))
         if method == "convex":
-            assert out["aux_cells"] == conv["aux_cells"]
+            assert out["imaginary_cells"] == conv["imaginary_cells"]
             groups = [np.asarray(g) for g in out["cyclic_groups"]]
             assert check_order(mesh, order, eye=eye, groups=groups or None).violations == 0
     img = cli("render", path, "--eye", *eye, "--out", tmp_path / "r.png", "--size", 40, 30, "--method", "convex",

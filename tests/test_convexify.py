@@ -185,7 +185,7 @@ def test_round_trip_through_flat_arrays():
         x, y = getattr(conv, f.name), getattr(back, f.name)
         assert np.array_equal(np.asarray(x), np.asarray(y)), f.name
     assert back.stats() == conv.stats()
-    assert set(conv.stats()) >= {"tets", "boundary_faces", "aux_cells", "aux_faces_mean", "cuts",
+    assert set(conv.stats()) >= {"tets", "boundary_faces", "imaginary_cells", "imaginary_faces_mean", "cuts",
                                  "exterior_volume", "seconds"}
     with pytest.raises(KeyError, match="cut_pairs"):
         Convexification.from_arrays({k: v for k, v in d.items() if k != "cut_pairs"})

@@ -97,7 +97,7 @@ ALL_MESHES = list(SAMPLE_SIZES) + ["notched_block(hand)", "oring(hand)"]
 
 
 def inside_eyes(conv):
-    """Points inside the hull but outside the mesh: centres of the largest aux cells."""
+    """Points inside the hull but outside the mesh: centres of the largest imaginary cells."""
     if not hasattr(conv, "cell_verts") or conv.n_cells == 0:
         return []
     big = np.argsort(conv.cell_volume)[::-1][:2]

@@ -192,7 +192,7 @@ tex = ob.tetra.tf_texture
 report({"tets": mesh.tets.tolist(), "points": mesh.points.tolist(),
         "cells": None if conv is None else conv.n_cells,
         "cell_volume": None if conv is None else float(conv.cell_volume.sum()),
-        "hull_volume": None if conv is None else float(conv.hull_volume),
+        "container_volume": None if conv is None else float(conv.container_volume),
         "camera": scene.camera is not None and scene.camera.type == "CAMERA",
         "min_depth": float(depth.min()), "ij_min": ij.min(0).tolist(), "ij_max": ij.max(0).tolist(),
         "size": [ob.tetra.render_width, ob.tetra.render_height], "display": ob.display_type,

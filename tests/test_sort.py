@@ -78,7 +78,7 @@ def test_tet_tet_interfaces_are_the_shared_faces_with_planes_from_src_to_dst():
     n, d = g.plane[tt, :3], g.plane[tt, 3]
     assert np.all(np.einsum("ij,ij->i", n, c[g.src[tt]]) + d < 0)
     assert np.all(np.einsum("ij,ij->i", n, c[g.dst[tt]]) + d > 0)
-    assert g.n_aux == conv.n_cells and g.counts()["tet-aux"] == len(conv.contact_tri)
+    assert g.n_imaginary == conv.n_cells and g.counts()["tet-imaginary"] == len(conv.contact_tri)
     assert np.allclose(np.linalg.norm(g.plane[:, :3], axis=1), 1)
 
 

@@ -78,7 +78,7 @@ def process(path, args, addon):
     s.exterior, s.candidates, s.seed = args.exterior, args.candidates, args.seed
     bpy.ops.tetra.convexify()
     entry["convexify"] = dict(ob.data["tetra_stats"].to_dict())
-    if entry["convexify"].get("aux_cells", 0) > 0:
+    if entry["convexify"].get("imaginary_cells", 0) > 0:
         out = os.path.join(args.output, f"{name}_exterior.{args.export}")
         bpy.ops.tetra.export_exterior(filepath=out)
         entry["exterior_file"] = out

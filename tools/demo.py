@@ -38,7 +38,7 @@ def main() -> int:
     print(f"\nTetra Convexify demo ({time.perf_counter() - t0:.1f} s), results in {out}/")
     imp, conv, srt, ren = report["import"], report["convexify"], report["sort"], report["render"]
     print(f"  import     {imp['tets']:,} tets, {imp['points']:,} points, {imp['boundary_faces']:,} boundary faces")
-    print(f"  convexify  {conv['aux_cells']} imaginary cells, {conv['aux_faces_mean']:.1f} faces/cell, "
+    print(f"  convexify  {conv['imaginary_cells']} imaginary cells, {conv['imaginary_faces_mean']:.1f} faces/cell, "
           f"{conv['cuts']} cuts, {conv['seconds']:.2f} s")
     print(f"  sort       {srt['sort_ms']:.1f} ms ({srt['method']}), cyclic groups: {srt['cyclic_groups']}")
     print(f"  render     {ren['width']}x{ren['height']} on {ren['gpu']} in {ren['seconds']:.2f} s -> {ren['png']}")

@@ -29,7 +29,7 @@ def build_convexification(mesh, ext, cells, *, cut_base, n_cuts, seconds, candid
     scal = dict(
         n_tets=mesh.n_tets, n_boundary=b, cuts=n_cuts, rejected_cuts=rejected, stuck_cells=stuck, merged_cells=merged,
         seconds=seconds,
-        exterior_volume=ext.volume, hull_volume=ext.container_volume, mesh_volume=mesh.volume,
+        exterior_volume=ext.volume, container_volume=ext.container_volume, mesh_volume=mesh.volume,
         exterior_kind=ext.kind, candidates=candidates, seed=seed,
     )
     if not cells:

@@ -14,6 +14,11 @@ import numpy as np
 # ---- the result -----------------------------------------------------------------
 BOUNDARY, CUT, HULL, BOX, MIXED = 0, 1, 2, 3, 4
 
+# Names printed by earlier releases, kept beside the new ones for one release.
+STATS_ALIASES = {"aux_cells": "imaginary_cells", "aux_faces_mean": "imaginary_faces_mean",
+                 "hull_volume": "container_volume"}
+FIELD_ALIASES = {"hull_volume": "container_volume"}
+
 
 @dataclass(eq=False)
 class Convexification:
@@ -74,7 +79,7 @@ class Convexification:
     merged_cells: int = 0  # thin cells and slivers merged into a neighbour (merge_cells)
     seconds: float = 0.0
     exterior_volume: float = 0.0
-    hull_volume: float = 0.0
+    container_volume: float = 0.0  # the convex hull's or the bounding box's volume
     mesh_volume: float = 0.0
     exterior_kind: str = "hull"
     candidates: int = 20
@@ -97,20 +102,21 @@ class Convexification:
         return t - self.cell_vert_offsets[c]
 
     def stats(self) -> dict:
-        return {
+        out = {
             "tets": int(self.n_tets),
             "boundary_faces": int(self.n_boundary),
-            "aux_cells": int(self.n_cells),
-            "aux_faces_mean": round(self.faces_per_cell, 3),
+            "imaginary_cells": int(self.n_cells),
+            "imaginary_faces_mean": round(self.faces_per_cell, 3),
             "cuts": int(self.cuts),
             "merged_cells": int(self.merged_cells),
             "exterior": self.exterior_kind,
             "exterior_volume": float(self.exterior_volume),
-            "hull_volume": float(self.hull_volume),
+            "container_volume": float(self.container_volume),
             "candidates": int(self.candidates),
             "seed": int(self.seed),
             "seconds": round(float(self.seconds), 3),
         }
+        return out | {old: out[new] for old, new in STATS_ALIASES.items()}
 
     def to_arrays(self) -> dict:
         out = {}
@@ -121,6 +127,7 @@ class Convexification:
 
     @classmethod
     def from_arrays(cls, d: dict) -> "Convexification":
+        d = {FIELD_ALIASES.get(k, k): v for k, v in d.items()}  # results saved before the renames
         kw = {}
         for f in fields(cls):
             if f.name not in d:

@@ -41,7 +41,7 @@ class SortResult:
     sort_seconds: float = 0.0
     method: str = "convex"
     levels: int = 0
-    n_aux: int = 0
+    n_imaginary: int = 0
 
 
 class SortKernel:
@@ -301,7 +301,7 @@ def _finish(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float, met
     seconds = time.perf_counter() - t0
     ids = mesh.cell_ids[order] if mesh is not None else order.copy()
     return SortResult(order, ids, groups, np.array(spans, dtype=np.int64).reshape(-1, 2), seconds,
-                      method, levels, graph.n_aux)
+                      method, levels, graph.n_imaginary)
 
 
 def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: str = "convex") -> SortResult:

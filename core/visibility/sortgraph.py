@@ -6,9 +6,9 @@ graph for a view is one dot product per interface (see ``mpvo.orient``).
 
 Interface kinds:
   TET_TET  shared faces of the mesh
-  TET_AUX  a boundary triangle and an imaginary cell touching it with positive area
+  TET_IMAGINARY  a boundary triangle and an imaginary cell touching it with positive area
            (plane of the triangle, normal out of the tet)
-  AUX_AUX  cut faces between imaginary cells with positive overlap
+  IMAGINARY_IMAGINARY  cut faces between imaginary cells with positive overlap
   SEAM     coincident boundary triangles of opposite orientation (O-grid seams, see seams.py)
   EXTRA    anything a caller adds explicitly (e.g. separating planes in tests)
 """
@@ -21,23 +21,23 @@ import numpy as np
 
 from ..mesh.tetmesh import FACE_VERTS, TetMesh
 
-TET_TET, TET_AUX, AUX_AUX, SEAM, EXTRA = 0, 1, 2, 3, 4
-KIND_NAMES = ("tet-tet", "tet-aux", "aux-aux", "seam", "extra")
+TET_TET, TET_IMAGINARY, IMAGINARY_IMAGINARY, SEAM, EXTRA = 0, 1, 2, 3, 4
+KIND_NAMES = ("tet-tet", "tet-imaginary", "imaginary-imaginary", "seam", "extra")
 
 
 @dataclass(frozen=True, eq=False)
 class SortGraph:
-    """Nodes 0..n_tets-1 are tets, n_tets..n_tets+n_aux-1 imaginary cells."""
+    """Nodes 0..n_tets-1 are tets, n_tets..n_tets+n_imaginary-1 imaginary cells."""
 
     n_tets: int
-    n_aux: int
+    n_imaginary: int
     src: np.ndarray    # (e,) int32
     dst: np.ndarray    # (e,) int32
     plane: np.ndarray  # (e, 4) float64: unit normal src -> dst, offset
     kind: np.ndarray   # (e,) int8
 
     def __post_init__(self):
-        n = self.n_tets + self.n_aux
+        n = self.n_tets + self.n_imaginary
         src = np.ascontiguousarray(self.src, dtype=np.int32)
         dst = np.ascontiguousarray(self.dst, dtype=np.int32)
         plane = np.ascontiguousarray(self.plane, dtype=np.float64).reshape(-1, 4)
@@ -57,7 +57,7 @@ class SortGraph:
 
     @property
     def n_nodes(self) -> int:
-        return self.n_tets + self.n_aux
+        return self.n_tets + self.n_imaginary
 
     @property
     def n_interfaces(self) -> int:
@@ -87,22 +87,24 @@ class SortGraph:
     @cached_property
     def tets_only(self) -> "SortGraph":
         """The same graph without imaginary cells (what MPVO-NC sorts)."""
-        if self.n_aux == 0:
+        if self.n_imaginary == 0:
             return self
         keep = (self.src < self.n_tets) & (self.dst < self.n_tets)
         return SortGraph(self.n_tets, 0, self.src[keep], self.dst[keep], self.plane[keep], self.kind[keep])
 
     # ---- storage (plain arrays, e.g. for a .blend) ----------------------------
     def to_arrays(self) -> dict:
-        return {"n_tets": np.array(self.n_tets, dtype=np.int64), "n_aux": np.array(self.n_aux, dtype=np.int64),
+        return {"n_tets": np.array(self.n_tets, dtype=np.int64), "n_imaginary": np.array(self.n_imaginary, dtype=np.int64),
                 "src": self.src, "dst": self.dst, "plane": self.plane, "kind": self.kind}
 
     @classmethod
     def from_arrays(cls, arrays: dict) -> "SortGraph":
-        missing = {"n_tets", "n_aux", "src", "dst", "plane", "kind"} - set(arrays)
+        if "n_aux" in arrays and "n_imaginary" not in arrays:  # saved before the rename
+            arrays = {**arrays, "n_imaginary": arrays["n_aux"]}
+        missing = {"n_tets", "n_imaginary", "src", "dst", "plane", "kind"} - set(arrays)
         if missing:
             raise ValueError(f"sort graph arrays lack {sorted(missing)}")
-        return cls(int(arrays["n_tets"]), int(arrays["n_aux"]), arrays["src"], arrays["dst"],
+        return cls(int(arrays["n_tets"]), int(arrays["n_imaginary"]), arrays["src"], arrays["dst"],
                    arrays["plane"], arrays["kind"])
 
 
@@ -142,16 +144,16 @@ def _conv_arrays(mesh: TetMesh, conv):
     if len(ct) and (ct.min() < 0 or ct.max() >= b):
         raise ValueError(f"convexification: contact_tri out of range 0..{b - 1} (boundary faces)")
     if len(cc) and (cc.min() < 0 or cc.max() >= a):
-        raise ValueError(f"convexification: contact_cell out of range 0..{a - 1} (aux cells)")
+        raise ValueError(f"convexification: contact_cell out of range 0..{a - 1} (imaginary cells)")
     if len(cp) and (cp.min() < 0 or cp.max() >= a):
-        raise ValueError(f"convexification: cut_pairs out of range 0..{a - 1} (aux cells)")
+        raise ValueError(f"convexification: cut_pairs out of range 0..{a - 1} (imaginary cells)")
     return a, ct, cc, cp, cpl
 
 
 def build_sort_graph(mesh: TetMesh, conv=None, seams: bool = True, seam_tol: float = 1e-6) -> SortGraph:
     """The sorting graph of ``mesh`` and its convexification ``conv`` (None: no imaginary cells).
 
-    ``conv`` needs ``n_cells``, ``contact_tri``/``contact_cell`` (boundary triangle, aux
+    ``conv`` needs ``n_cells``, ``contact_tri``/``contact_cell`` (boundary triangle, imaginary
     cell touching it) and ``cut_pairs``/``cut_planes`` (unit normal from pair[0] into pair[1]).
     ``seams`` adds interfaces between coincident boundary triangles of opposite
     orientation (tolerance ``seam_tol`` relative to the mesh size)."""
@@ -172,11 +174,11 @@ def build_sort_graph(mesh: TetMesh, conv=None, seams: bool = True, seam_tol: flo
     a = 0
     if conv is not None:
         a, ct, cc, cp, cpl = _conv_arrays(mesh, conv)
-        parts.append((mesh.boundary_tet[ct], m + cc, bplanes[ct], TET_AUX))
+        parts.append((mesh.boundary_tet[ct], m + cc, bplanes[ct], TET_IMAGINARY))
         norm = np.linalg.norm(cpl[:, :3], axis=1, keepdims=True)
         if np.any(norm == 0):
             raise ValueError("convexification: a cut plane has a zero normal")
-        parts.append((m + cp[:, 0], m + cp[:, 1], cpl / norm, AUX_AUX))
+        parts.append((m + cp[:, 0], m + cp[:, 1], cpl / norm, IMAGINARY_IMAGINARY))
     src = np.concatenate([q[0] for q in parts])
     dst = np.concatenate([q[1] for q in parts])
     plane = np.concatenate([q[2] for q in parts])
@@ -187,7 +189,7 @@ def build_sort_graph(mesh: TetMesh, conv=None, seams: bool = True, seam_tol: flo
 def with_extra_interfaces(graph: SortGraph, src, dst, plane) -> SortGraph:
     """A copy of ``graph`` with more interfaces (kind EXTRA), e.g. separating planes."""
     src = np.asarray(src, dtype=np.int32)
-    return SortGraph(graph.n_tets, graph.n_aux, np.concatenate([graph.src, src]),
+    return SortGraph(graph.n_tets, graph.n_imaginary, np.concatenate([graph.src, src]),
                      np.concatenate([graph.dst, np.asarray(dst, dtype=np.int32)]),
                      np.concatenate([graph.plane, np.asarray(plane, dtype=np.float64).reshape(-1, 4)]),
                      np.concatenate([graph.kind, np.full(len(src), EXTRA, dtype=np.int8)]))
