@@ -103,7 +103,7 @@ def bench_one(target: int, n_views: int, conv_kind: str):
         mesh = make_sample("tunnel_block", size)
         conv = convexify(mesh, candidates=5, seed=0)
     else:
-        from tetra_convexify.sample_scenes.gen_grid import voxel_mesh_and_boxes
+        from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
 
         mesh, conv = voxel_mesh_and_boxes(tunnel_keep(size))
     t0 = time.perf_counter()

@@ -4,13 +4,11 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..core.optics.transfer import PRESETS, TransferFunction
+from ..core.optics.transfer import PRESETS
 from . import storage
 from .storage import NeedsActiveTetra, active_tetra
 from .safety import reported
-
-RAMP_SAMPLES = 256  # the ramp is sampled this finely into a piecewise linear function
-
+from .volume_source import refresh_object
 
 def ensure_ramp_texture(ob) -> bpy.types.Texture:
     s = ob.tetra
@@ -43,21 +41,6 @@ def set_ramp_from_preset(tex, name: str) -> float:
     return peak
 
 
-def object_transfer_function(ob) -> TransferFunction:
-    """The object's transfer function: its colour ramp (RGB, alpha = density / Density)
-    over [Min, Max], or the chosen preset when it has no ramp yet."""
-    s = ob.tetra
-    lo, hi = float(s.range_min), float(s.range_max)
-    if not hi > lo:
-        hi = lo + 1.0
-    tex = s.tf_texture
-    if tex is not None and tex.use_color_ramp:
-        x = np.linspace(0.0, 1.0, RAMP_SAMPLES)
-        rgba = np.array([tex.color_ramp.evaluate(float(v)) for v in x])  # 256 samples, not per cell
-        return TransferFunction.from_ramp(x, rgba, lo, hi, max_density=float(s.density))
-    return TransferFunction.preset(s.tf_preset, lo, hi, density=float(s.density))
-
-
 class TETRA_OT_apply_preset(NeedsActiveTetra, bpy.types.Operator):
     """Replace the colour ramp by the chosen transfer-function preset"""
 
@@ -69,8 +52,6 @@ class TETRA_OT_apply_preset(NeedsActiveTetra, bpy.types.Operator):
     def execute(self, context):
         ob = active_tetra(context)
         set_ramp_from_preset(ensure_ramp_texture(ob), ob.tetra.tf_preset)
-        from .volume_source import refresh_object
-
         refresh_object(ob)
         return {"FINISHED"}
 

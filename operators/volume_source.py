@@ -9,9 +9,27 @@ import bpy
 import numpy as np
 from bpy.app.handlers import persistent
 
+from ..core.optics.transfer import TransferFunction
 from . import storage
 
+RAMP_SAMPLES = 256  # the ramp is sampled this finely into a piecewise linear function
+
 _sort_info: dict = {}  # object name -> {"sort_ms", "cyclic_groups", "method"}
+
+
+def object_transfer_function(ob) -> TransferFunction:
+    """The object's transfer function: its colour ramp (RGB, alpha = density / Density)
+    over [Min, Max], or the chosen preset when it has no ramp yet."""
+    s = ob.tetra
+    lo, hi = float(s.range_min), float(s.range_max)
+    if not hi > lo:
+        hi = lo + 1.0
+    tex = s.tf_texture
+    if tex is not None and tex.use_color_ramp:
+        x = np.linspace(0.0, 1.0, RAMP_SAMPLES)
+        rgba = np.array([tex.color_ramp.evaluate(float(v)) for v in x])  # 256 samples, not per cell
+        return TransferFunction.from_ramp(x, rgba, lo, hi, max_density=float(s.density))
+    return TransferFunction.preset(s.tf_preset, lo, hi, density=float(s.density))
 
 
 def object_light(ob) -> dict:
@@ -38,7 +56,6 @@ def object_ref_length(ob, mesh) -> float:
 def object_table(ob):
     """PreintegrationTable for the object's transfer function (cached on its settings)."""
     from ..core.optics.preintegrate import preintegrate
-    from .tf_ops import object_transfer_function
 
     mesh = storage.load_mesh(ob.data)
     tf = object_transfer_function(ob)

@@ -115,3 +115,39 @@ def make_tunnel_block(size: int = 3) -> TetMesh:
         d2 = (pts[:, others[0]] - 0.5 * (a0 + a1)) ** 2 + (pts[:, others[1]] - 0.5 * (b0 + b1)) ** 2
         temp -= 35.0 * np.exp(-d2 / 0.8)
     return finish("tunnel_block", pts, _voxel_tets(keep), {"temperature": temp})
+
+
+def voxel_mesh_and_boxes(keep):
+    """Cube grid with holes, and its exact bounding-box convexification built by hand:
+    one imaginary box cell per removed voxel (an independent truth for the sorting tests and
+    the sorting bench; only the interface arrays a sort graph needs)."""
+    from types import SimpleNamespace
+
+    keep = np.asarray(keep, dtype=bool)
+    mesh = make_cube_grid(keep.shape, keep=keep)
+    empty = ~keep
+    imaginary_id = np.full(keep.shape, -1)
+    imaginary_id[empty] = np.arange(int(empty.sum()))
+    vox = np.floor(mesh.centroids[mesh.boundary_tet]).astype(int)
+    nb = vox + np.rint(mesh.boundary_normals).astype(int)
+    inside = np.all((nb >= 0) & (nb < keep.shape), axis=1)
+    cell = np.full(len(nb), -1)
+    cell[inside] = imaginary_id[tuple(nb[inside].T)]
+    tri = np.flatnonzero(cell >= 0)
+    pairs, planes = [], []
+    for k in range(3):
+        sl = [slice(None)] * 3
+        sl[k] = slice(0, -1)
+        sh = [slice(None)] * 3
+        sh[k] = slice(1, None)
+        both = np.argwhere(empty[tuple(sl)] & empty[tuple(sh)])
+        other = both.copy()
+        other[:, k] += 1
+        pairs.append(np.c_[imaginary_id[tuple(both.T)], imaginary_id[tuple(other.T)]])
+        pl = np.zeros((len(both), 4))
+        pl[:, k] = 1.0
+        pl[:, 3] = -(both[:, k] + 1.0)
+        planes.append(pl)
+    conv = SimpleNamespace(n_cells=int(empty.sum()), contact_tri=tri, contact_cell=cell[tri],
+                           cut_pairs=np.concatenate(pairs), cut_planes=np.concatenate(planes))
+    return mesh, conv

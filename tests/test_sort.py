@@ -14,7 +14,7 @@ from tetra_convexify.core.visibility.order_check import check_order
 from tetra_convexify.core.visibility.seams import match_seams
 from tetra_convexify.core.visibility.sortgraph import SEAM, TET_TET, SortGraph, build_sort_graph, with_extra_interfaces
 from tetra_convexify.core.mesh.tetmesh import TetMesh
-from tetra_convexify.sample_scenes.gen_grid import voxel_mesh_and_boxes
+from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_oring_seam, make_pinwheel_bars, pinwheel_view
 
 
