@@ -1,11 +1,13 @@
-"""Strongly connected components and level-synchronous topological sorting on small
-explicit graphs (nodes 0..n-1, edge arrays src -> dst), vectorised with numpy.
+"""Graph and CSR primitives on explicit index arrays (nodes 0..n-1, edges src -> dst), vectorised
+with numpy: range expansion of CSR lists, components, equi-joins, strongly connected components and
+level-synchronous topological sorting. A leaf module: every stage imports it, it imports nothing of
+the project.
 
-Used when the per-view MPVO sort stalls: the nodes it could not emit contain the cycles.
-The SCC algorithm is the coloring method (Orzan): trim nodes that cannot be on a cycle
-(no live in-edges or no live out-edges, peeled level by level), propagate the maximum
-node id forward to a fixed point, and take each colour root's backward reachable set
-inside its colour as one component. Loops run per level / per round, never per node.
+The SCC algorithm is the colouring method (Orzan): trim nodes that cannot be on a cycle (no live
+in-edges or no live out-edges, peeled level by level), propagate the maximum node id forward to a
+fixed point, and take each colour root's backward reachable set inside its colour as one component.
+Loops run per level or per round, never per node. The per-view sort uses it on the nodes it could
+not emit: those contain the cycles.
 """
 from __future__ import annotations
 
@@ -154,7 +156,7 @@ def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         lab = new
 
 
-def _pair_join(key_a: np.ndarray, key_b: np.ndarray):
+def pair_join(key_a: np.ndarray, key_b: np.ndarray):
     """All index pairs (i, j) with key_a[i] == key_b[j] (a vectorised equi-join)."""
     ob = np.argsort(key_b, kind="stable")
     kb = key_b[ob]

@@ -101,6 +101,19 @@ def test_no_import_cycles_in_the_extension():
         " <-> ".join(c) for c in found)
 
 
+def test_core_packages_form_layers():
+    """Package-level imports have no cycle either (modules can avoid cycles while their
+    packages still depend on each other both ways)."""
+    known = extension_modules()
+    def pkg(m):
+        parts = m.split(".")
+        return ".".join(parts[:3]) if m.startswith(f"{PACKAGE}.core.") else ".".join(parts[:2])
+    graph = {}
+    for a, targets in import_graph(known).items():
+        graph.setdefault(pkg(a), set()).update(pkg(b) for b in targets if pkg(b) != pkg(a))
+    assert not cycles(graph), cycles(graph)
+
+
 def test_core_never_imports_blender():
     known = extension_modules()
     bad = sorted(

@@ -14,7 +14,7 @@ from ..geometry.triangles import triangle_planes
 from .faces import boundary_loops, face_planes, planar_faces
 from .result import BOUNDARY, BOX, CUT, HULL, MIXED, Convexification, _empty_result
 from ..geometry.polygons import convex_overlap_area, plane_basis
-from ..graph import _pair_join
+from ..graph import pair_join
 
 
 
@@ -110,7 +110,7 @@ def build_convexification(mesh, ext, cells, *, cut_base, n_cuts, seconds, candid
     if len(fgsc):
         fgsc = fgsc[np.abs(np.einsum("ij,ij->i", fn[fgsc[:, 0]], cut_planes[fgsc[:, 3], :3])) > 1 - 1e-6]
     below, above = fgsc[fgsc[:, 2] == 1], fgsc[fgsc[:, 2] == 0]
-    ia, ib = _pair_join(below[:, 1], above[:, 1])
+    ia, ib = pair_join(below[:, 1], above[:, 1])
     fa, fb, ida, idb, grp_ab = below[ia, 0], above[ib, 0], below[ia, 3], above[ib, 3], below[ia, 1]
     ok = face_cell[fa] != face_cell[fb]
     fa, fb, ida, idb, grp_ab = fa[ok], fb[ok], ida[ok], idb[ok], grp_ab[ok]

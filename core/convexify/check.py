@@ -12,7 +12,7 @@ import numpy as np
 
 from .contacts import on_container as triangles_on_container
 from .result import CUT, Convexification
-from ..graph import _pair_join
+from ..graph import pair_join
 
 
 def _rows(offsets: np.ndarray) -> np.ndarray:
@@ -57,8 +57,8 @@ def _overlapping_pairs(conv: Convexification, vcell: np.ndarray, tol: float):
         return []
     separated = np.zeros(len(a), dtype=bool)
     for x, y in ((a, b), (b, a)):  # faces of the first cell against vertices of the second
-        pf, f = _pair_join(x, conv.face_cell)
-        pv, v = _pair_join(y[pf], vcell)
+        pf, f = pair_join(x, conv.face_cell)
+        pv, v = pair_join(y[pf], vcell)
         dist = np.einsum("ij,ij->i", conv.face_planes[f[pv], :3], verts[v]) + conv.face_planes[f[pv], 3]
         low = np.full(len(pf), np.inf)
         np.minimum.at(low, pv, dist)
@@ -162,7 +162,7 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
 
     # convex: every vertex of a cell behind (or on) every face plane of that cell
     vcell = _rows(conv.cell_vert_offsets)
-    fi, vi = _pair_join(conv.face_cell, vcell)
+    fi, vi = pair_join(conv.face_cell, vcell)
     dist = np.einsum("ij,ij->i", planes[fi, :3], verts[vi]) + planes[fi, 3]
     bad = dist > tol
     if bad.any():
@@ -257,9 +257,9 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     if len(conv.cut_pairs):
         ca, cb = conv.cut_pairs[:, 0], conv.cut_pairs[:, 1]
         # the plane separates the pair: cell a behind it, cell b in front
-        va = _pair_join(ca, vcell)
+        va = pair_join(ca, vcell)
         sa = np.einsum("ij,ij->i", conv.cut_planes[va[0], :3], verts[va[1]]) + conv.cut_planes[va[0], 3]
-        vb = _pair_join(cb, vcell)
+        vb = pair_join(cb, vcell)
         sb = np.einsum("ij,ij->i", conv.cut_planes[vb[0], :3], verts[vb[1]]) + conv.cut_planes[vb[0], 3]
         if np.any(sa > tol) or np.any(sb < -tol):
             problems.append("cut_planes do not separate their pairs (normal must point from pair[0] to pair[1])")

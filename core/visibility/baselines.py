@@ -22,7 +22,7 @@ from __future__ import annotations
 import time
 import numpy as np
 from ..graph import gather_ranges
-from .mpvo import SortResult, _bytesum, _finish, _kernel, _toposort, orient
+from .mpvo import SortResult, bytesum, finish_order, orient, sort_kernel, toposort
 from ..camera import view_vector
 from .sortgraph import SortGraph, build_sort_graph
 from ..mesh.tetmesh import TetMesh
@@ -69,12 +69,12 @@ def mpvo_nc_order(graph_or_mesh, eye=None, direction=None, mesh: TetMesh | None 
     kind, v = view_vector(eye, direction)
     t0 = time.perf_counter()
     s = orient(graph, eye, direction)
-    levels, stall, node_groups, t = _toposort(graph, s)
+    levels, stall, node_groups, t = toposort(graph, s)
     seq = np.concatenate(levels) if levels else np.zeros(0, np.int32)
-    k = _kernel(graph)
+    k = sort_kernel(graph)
     rest = np.concatenate(levels[stall:]) if stall is not None else np.zeros(0, np.int32)
     levels = levels[:stall] if stall is not None else levels
-    counts = _bytesum(t.out).astype(np.int64)
+    counts = bytesum(t.out).astype(np.int64)
     ov_count = np.diff(t.ov_out_ptr) if k.any_ov else None
     if k.any_ov:
         counts += ov_count
@@ -98,4 +98,4 @@ def mpvo_nc_order(graph_or_mesh, eye=None, direction=None, mesh: TetMesh | None 
                 owner = np.concatenate([owner, np.repeat(fo, ov_count[fo])])
         np.minimum.at(batch, owner, batch[tgt])
     seq = seq[np.argsort(batch[seq], kind="stable")]
-    return _finish(graph, mesh, seq, node_groups, t0, "nc", len(levels))
+    return finish_order(graph, mesh, seq, node_groups, t0, "nc", len(levels))

@@ -104,7 +104,7 @@ class SortKernel:
                 self.pad = True
 
 
-def _kernel(graph: SortGraph) -> SortKernel:
+def sort_kernel(graph: SortGraph) -> SortKernel:
     k = graph.__dict__.get("_sort_kernel")
     if k is None:
         k = SortKernel(graph)
@@ -139,7 +139,7 @@ class _ViewTables:
         self.out = g == k.slot_out
         self.inc = g == k.slot_in
         self.indeg = np.empty(n + 1, dtype=np.int32)
-        self.indeg[:] = _bytesum(self.inc)
+        self.indeg[:] = bytesum(self.inc)
         # each row holds the cells in front of the row's cell, the sentinel n elsewhere
         self.targets = np.where(self.out, k.nbr, np.int32(n)).view(_ROW4).ravel()
         self.ov_out_other = self.ov_out_ptr = self.ov_s = self.pad_targets = None
@@ -152,7 +152,7 @@ class _ViewTables:
         self.indeg[n] = 1 << 30  # the sentinel never becomes ready
 
 
-def _bytesum(flags: np.ndarray) -> np.ndarray:
+def bytesum(flags: np.ndarray) -> np.ndarray:
     """Row sums of an (r, 4) bool array by one multiply (the top byte collects them)."""
     return (flags.view(np.uint32).ravel() * np.uint32(0x01010101)) >> np.uint32(24)
 
@@ -216,7 +216,7 @@ def _contract_cycles(k: SortKernel, t: _ViewTables):
     in_rest = np.zeros(n + 1, dtype=bool)
     in_rest[rest] = True
     # backward trim: cells that reach no cycle are plain cells of the condensation
-    outdeg = _bytesum(t.out).astype(np.int32)
+    outdeg = bytesum(t.out).astype(np.int32)
     preds = np.where(t.inc, k.nbr, np.int32(n)).view(_ROW4).ravel()
     ov_in_other = ov_in_ptr = None
     if k.any_ov:
@@ -238,7 +238,7 @@ def _contract_cycles(k: SortKernel, t: _ViewTables):
     loc = np.full(n + 1, -1, dtype=np.int64)
     loc[core] = np.arange(len(core))
     o = t.out[core]
-    src = np.repeat(np.arange(len(core)), _bytesum(o).astype(np.int64))
+    src = np.repeat(np.arange(len(core)), bytesum(o).astype(np.int64))
     dst = loc[k.nbr[core][o]]
     if k.any_ov:
         src = np.concatenate([src, np.repeat(np.arange(len(core)), np.diff(t.ov_out_ptr)[core])])
@@ -265,10 +265,10 @@ def _contract_cycles(k: SortKernel, t: _ViewTables):
     return rep, group_of, members, frontier
 
 
-def _toposort(graph: SortGraph, s: np.ndarray):
+def toposort(graph: SortGraph, s: np.ndarray):
     """Kahn levels of all nodes for orientation ``s``, cycles contracted if it stalls.
     Returns (levels, levels before the stall (or None), node groups, view tables)."""
-    k = _kernel(graph)
+    k = sort_kernel(graph)
     t = _ViewTables(k, s)
     levels = []
     _levels(k, t, np.flatnonzero(t.indeg == 0).astype(np.int32), levels)
@@ -282,7 +282,7 @@ def _toposort(graph: SortGraph, s: np.ndarray):
     return levels, stall, members, t
 
 
-def _finish(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float, method: str, levels: int) -> SortResult:
+def finish_order(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float, method: str, levels: int) -> SortResult:
     m = graph.n_tets
     order = seq[seq < m].astype(np.int64)
     groups, spans = [], []
@@ -310,9 +310,9 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
     supplies cell ids; without it tet_ids equal the internal indices."""
     t0 = time.perf_counter()
     s = orient(graph, eye, direction)
-    levels, _, node_groups, _ = _toposort(graph, s)
+    levels, _, node_groups, _ = toposort(graph, s)
     seq = np.concatenate(levels) if levels else np.zeros(0, np.int32)
-    return _finish(graph, mesh, seq, node_groups, t0, method, len(levels))
+    return finish_order(graph, mesh, seq, node_groups, t0, method, len(levels))
 
 
 def oriented_edges(graph: SortGraph, eye=None, direction=None):
