@@ -1,5 +1,5 @@
 """Shared fixtures. The repository root is importable as the package ``tetra_convexify``
-(./run links it into the virtual environment)."""
+(./run links it into the virtual environment); plain helpers are in helpers.py."""
 from pathlib import Path
 
 import pytest
@@ -13,3 +13,15 @@ def shared_data():
     if not SHARED_DATA.is_dir():
         pytest.skip(f"real meshes not found at {SHARED_DATA}")
     return SHARED_DATA
+
+
+# Fixtures that start Blender (the bpy module, in a subprocess with the built zip installed).
+# A test that uses one is marked ``blender`` automatically, so ``-m "not blender"`` runs
+# exactly the tests that need no Blender.
+BLENDER_FIXTURES = {"blender_zip", "gpu", "handler_result", "samples"}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if BLENDER_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.blender)

@@ -10,7 +10,7 @@ from tetra_convexify.core.visibility.sortgraph import build_sort_graph
 from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_sample
 
-from test_sort import notched_block, oring_with_hole_cell, random_views
+from helpers import notched_block, oring_with_hole_cell, random_views
 
 SAMPLE_SIZES = {"gears": 2, "blunt_fin": 4, "cavity_sphere": 5, "tunnel_block": 1, "pinwheel_bars": 1,
                 "oring_seam": 2, "cube_grid": 3}

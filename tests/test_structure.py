@@ -122,3 +122,14 @@ def test_core_never_imports_blender():
         for _, top in _imported(m, p, known) if top in BLENDER_MODULES
     )
     assert not bad, bad
+
+
+def test_no_test_module_imports_another():
+    """Shared test code lives in helpers.py, blender_harness.py or conftest.py."""
+    bad = []
+    for f in sorted((ROOT / "tests").rglob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            bad += [f"{f.relative_to(ROOT)} imports {n}" for n in names if n.split(".")[-1].startswith("test_")]
+    assert not bad, bad

@@ -1,0 +1,62 @@
+"""Helpers shared by the test modules (plain functions; fixtures live in conftest.py).
+
+Hand-made meshes with convexifications known by construction, random views, and the
+oriented-edge invariant of a sort. Test modules import from here, never from each other.
+"""
+from types import SimpleNamespace
+
+import numpy as np
+
+from tetra_convexify.core.visibility.mpvo import oriented_edges
+from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
+from tetra_convexify.sample_scenes.generators import make_oring_seam
+
+
+# ---- hand-made test meshes with known convexifications ---------------------------
+def notched_block():
+    """5x4x4 voxels with a slot and a tunnel cut out: concave, genus 1."""
+    keep = np.ones((5, 4, 4), dtype=bool)
+    keep[1:4, 1:3, 2:] = False   # slot open at the top
+    keep[2, :, 0:1] = False       # tunnel along y at the bottom
+    return voxel_mesh_and_boxes(keep)
+
+
+def oring_with_hole_cell(size=2):
+    """The O-grid sample and its convexification by hand: the inner hole is one convex
+    prism (an inscribed polygon, the hull is the outer one)."""
+    mesh = make_oring_seam(size)
+    r = np.hypot(*mesh.points[mesh.boundary_faces][:, :, :2].transpose(2, 0, 1))
+    tri = np.flatnonzero(np.all(np.abs(r - 1.0) < 1e-9, axis=1))
+    conv = SimpleNamespace(n_cells=1, contact_tri=tri, contact_cell=np.zeros(len(tri), int),
+                           cut_pairs=np.zeros((0, 2), int), cut_planes=np.zeros((0, 4)))
+    return mesh, conv
+
+
+def random_views(mesh, rng, n, inside=()):
+    lo, hi = mesh.bounds
+    c, R = (lo + hi) / 2, np.linalg.norm(hi - lo)
+    views = []
+    for _ in range(n):
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        views.append({"eye": c + d * R * rng.uniform(0.8, 3.0)})
+        views.append({"direction": rng.normal(size=3)})
+    views += [{"eye": np.asarray(p, float)} for p in inside]
+    return views
+
+
+def assert_respects_edges(graph, res, view, exempt_groups=True):
+    """Invariant: every oriented interface between tets not in one group goes from an
+    earlier to a later position (imaginary cells checked via their tet neighbours by
+    the ray checker instead)."""
+    m = graph.n_tets
+    behind, front = oriented_edges(graph, **view)
+    tt = (behind < m) & (front < m)
+    pos = np.empty(m, int)
+    pos[res.order] = np.arange(m)
+    gid = np.full(m, -1)
+    for i, g in enumerate(res.groups):
+        gid[g] = i
+    b, f = behind[tt], front[tt]
+    same = (gid[b] >= 0) & (gid[b] == gid[f])
+    assert np.all(pos[b][~same] < pos[f][~same])
