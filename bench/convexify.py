@@ -1,4 +1,4 @@
-"""Convexification benchmark (issue 3 item 7): imaginary cells, faces per cell and time for
+"""Convexification benchmark: imaginary cells, faces per cell and time for
 k = 1, 5, 10, 20 on the samples and the real meshes, the paper's plain crossing count as a
 baseline next to our reflex-edge bonus, and time against boundary-face count.
 

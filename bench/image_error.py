@@ -1,4 +1,4 @@
-"""Image error of cell orders against the exact reference renderer (issue 5, item 8).
+"""Image error of cell orders against the exact reference renderer.
 
 For each mesh (the samples and the real meshes in ../shared/data) and several views, renders
 the exact CPU reference, then composites the same segments through the pre-integration table

@@ -1,4 +1,4 @@
-"""The camera contract (issue 5, item 7), shared by the CPU renderers, the CLI and the GPU.
+"""The camera contract, shared by the CPU renderers, the CLI and the GPU.
 
 Perspective: a pinhole at ``eye`` looking at ``target`` with vertical field of view
 ``fov_deg``. Basis: forward f = unit(target - eye), right r = unit(f x up), true up u = r x f;

@@ -63,7 +63,7 @@ def render_offscreen(mesh, camera, table, order, group_spans=None, light=None, f
     """GPU image of ``mesh`` seen by ``camera`` (core.camera.Camera: perspective or
     orthographic) with pre-integration ``table`` (core.preintegrate.PreintegrationTable),
     tets drawn in ``order`` (back to front; indices >= mesh.n_tets are imaginary cells).
-    light: core.lighting.Light or a renderer.DEFAULT_LIGHT-style dict.
+    light: core.optics.lighting.Light, or what its ``as_light`` takes (a preset name, ``Light.to_dict()``).
 
     Returns (H, W, 4) float32 premultiplied linear RGBA, row 0 at the top. Pass a
     ``renderer`` already holding this mesh and table to skip re-packing them."""

@@ -7,7 +7,7 @@ the object, or the source's ``version`` changed, and draws it with a per-object
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -25,8 +25,7 @@ class VolumeSource:
              positions of cyclic groups in ``order``). ``eye`` is a homogeneous (4,) vector in
              object space: (x, y, z, 1) the eye point of a perspective view, (dx, dy, dz, 0)
              the viewing direction of an orthographic one.
-    light:   dict of renderer.DEFAULT_LIGHT keys (ambient, diffuse, specular, exponent,
-             headlight, direction)
+    light:   core.optics.lighting.Light (direction None: headlight)
     enabled: drawn only while True; a draw error sets it to False
     version: bump it whenever mesh, field or sort change (forces a re-sort and re-upload)
     real_mask: optional (m,) bool, False for imaginary tets
@@ -39,7 +38,7 @@ class VolumeSource:
     table: Callable[[], Any]
     sort: Callable[[np.ndarray], Any]
     field: str | None = None
-    light: dict = dc_field(default_factory=dict)
+    light: Any = None  # core.optics.lighting.Light; None: unlit
     enabled: bool = True
     version: int = 0
     real_mask: np.ndarray | None = None

@@ -23,46 +23,11 @@ import time
 
 import numpy as np
 
+from ..core.optics.lighting import as_light
 from . import packing
 from .shaders import get_shader, params_block
 
-# Light parameters (core.lighting.Light or a dict with these keys): k_a, k_d, k_s, the
-# exponent p, headlight (L = direction to the eye) or a fixed world ``direction`` towards the
-# light. The specular front/back weight w comes from the table (core.lighting) unless
-# "weight" fixes it (a number in [0, 1]; None: pre-integrated).
-DEFAULT_LIGHT = dict(ambient=1.0, diffuse=0.0, specular=0.0, exponent=32.0, weight=None,
-                     headlight=True, direction=(0.0, 0.0, 1.0))
-
-
 MAX_PEEL_LAYERS = 256  # default cap on depth-peeling passes per cyclic group
-
-
-def light_params(light) -> dict:
-    """DEFAULT_LIGHT-style dict from None, a dict, or a core.lighting.Light."""
-    if light is None:
-        return dict(DEFAULT_LIGHT)
-    if isinstance(light, dict):
-        unknown = set(light) - set(DEFAULT_LIGHT)
-        if unknown:
-            raise ValueError(f"unknown light parameters {sorted(unknown)}; known: {sorted(DEFAULT_LIGHT)}")
-        out = {**DEFAULT_LIGHT, **light}
-    elif hasattr(light, "shininess"):  # core.lighting.Light
-        out = dict(DEFAULT_LIGHT, ambient=light.ambient, diffuse=light.diffuse, specular=light.specular,
-                   exponent=light.shininess, headlight=light.direction is None, weight=light.weight,
-                   direction=light.direction if light.direction is not None else DEFAULT_LIGHT["direction"])
-    else:
-        raise TypeError(f"light must be a dict or core.lighting.Light, got {type(light).__name__}")
-    for k in ("ambient", "diffuse", "specular", "exponent"):
-        v = float(out[k])
-        if not (np.isfinite(v) and v >= 0):
-            raise ValueError(f"light {k} must be finite and >= 0, got {out[k]}")
-        out[k] = v
-    if out["weight"] is not None and not (0.0 <= float(out["weight"]) <= 1.0):
-        raise ValueError(f"light weight w must be in [0, 1] or None, got {out['weight']}")
-    d = np.asarray(out["direction"], float)
-    if not out["headlight"] and (d.shape != (3,) or not np.linalg.norm(d) > 0):
-        raise ValueError(f"light direction must be a non-zero 3-vector, got {out['direction']!r}")
-    return out
 
 
 def _eye_from_matrices(view: np.ndarray, proj: np.ndarray) -> np.ndarray:
@@ -207,9 +172,10 @@ class VolumeRenderer:
         view/projection: 4x4 (OpenGL conventions, world -> eye -> clip); model_matrix: the
         object's matrix_world (identity if None). eye_or_direction: world-space homogeneous
         4-vector (w = 1 eye point, w = 0 viewing direction); derived from the matrices if None.
-        light: dict with DEFAULT_LIGHT's keys; a fixed light's ``direction`` points towards the
-        light in world space. Segment lengths are measured in world units (the transfer
-        function's density is per world unit), so a scaled object looks like its baked copy.
+        light: core.optics.lighting.Light (or what its ``as_light`` takes); a fixed light's
+        ``direction`` points towards the light in world space, None is a headlight. Segment
+        lengths are measured in world units (the transfer function's density is per world
+        unit), so a scaled object looks like its baked copy.
         """
         import gpu
 
@@ -219,7 +185,7 @@ class VolumeRenderer:
         order, spans = self.prepare_order(order, group_spans)
         if len(order) == 0:
             return
-        lt = light_params(light)
+        lt = as_light(light)
         view = np.asarray(view_matrix, float).reshape(4, 4)
         proj = np.asarray(projection_matrix, float).reshape(4, 4)
         model = np.eye(4) if model_matrix is None else np.asarray(model_matrix, float).reshape(4, 4)
@@ -233,7 +199,7 @@ class VolumeRenderer:
             eye_obj = np.array([*(eye_obj[:3] / eye_obj[3]), 1.0])
         # L is a unit world vector; gradients are in object space. For rotations and uniform
         # scales the object-space unit vector M^-1 L / |M^-1 L| gives the same G.L.
-        light_obj = inv[:3, :3] @ np.asarray(lt["direction"], float)
+        light_obj = inv[:3, :3] @ np.asarray((0.0, 0.0, 1.0) if lt.direction is None else lt.direction, float)
         light_obj = light_obj / (np.linalg.norm(light_obj) or 1.0)
         ti = self.table_info
 
@@ -252,9 +218,9 @@ class VolumeRenderer:
             block = params_block(
                 proj @ view @ to_world,
                 eye_obj,
-                [*light_obj, 1.0 if lt["headlight"] else 0.0],
-                [lt["ambient"], lt["diffuse"], lt["specular"], lt["exponent"]],
-                [-1.0 if lt["weight"] is None else float(lt["weight"]), ti["ref_length"], 0.0, 0.0],
+                [*light_obj, 1.0 if lt.direction is None else 0.0],
+                [lt.ambient, lt.diffuse, lt.specular, lt.exponent],
+                [-1.0 if lt.weight is None else float(lt.weight), ti["ref_length"], 0.0, 0.0],
                 [ti["lo"], 1.0 / (ti["hi"] - ti["lo"]), 0.0, 0.0],
                 [*ti["dims"], packing.TEXTURE_WIDTH],
                 [mode, 0, 0, 0],

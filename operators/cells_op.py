@@ -6,6 +6,7 @@ import colorsys
 import bpy
 import numpy as np
 
+from .blender_mesh import triangle_mesh
 from . import storage
 from .storage import NeedsConvexification, active_tetra
 from .safety import reported
@@ -72,15 +73,7 @@ class TETRA_OT_show_cells(NeedsConvexification, bpy.types.Operator):
         golden = 0.61803398875
         for i, tm in enumerate(meshes):
             verts, tris = np.asarray(tm.vertices), np.asarray(tm.faces)
-            me = bpy.data.meshes.new(f"{ob.name} cell {i}")
-            me.vertices.add(len(verts))
-            me.vertices.foreach_set("co", np.asarray(verts, np.float32).ravel())
-            me.loops.add(tris.size)
-            me.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
-            me.polygons.add(len(tris))
-            me.polygons.foreach_set("loop_start", np.arange(0, tris.size, 3, dtype=np.int32))
-            me.polygons.foreach_set("loop_total", np.full(len(tris), 3, dtype=np.int32))
-            me.update(calc_edges=True)
+            me = triangle_mesh(f"{ob.name} cell {i}", verts, tris)
             me.materials.append(mat)
             c = bpy.data.objects.new(me.name, me)
             c.color = (*colorsys.hsv_to_rgb((i * golden) % 1.0, 0.65, 0.95), 1.0)

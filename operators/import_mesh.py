@@ -12,6 +12,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..core.errors import MeshError
 from ..core.mesh.readers import SUPPORTED_EXTENSIONS, MeshWarning, read_mesh
 from . import storage
+from .blender_mesh import triangle_mesh
 from .safety import reported
 
 GLOB = ";".join(f"*{e}" for e in SUPPORTED_EXTENSIONS)
@@ -19,22 +20,9 @@ GLOB = ";".join(f"*{e}" for e in SUPPORTED_EXTENSIONS)
 
 def surface_mesh(name: str, mesh) -> bpy.types.Mesh:
     """A Blender mesh of the boundary surface with every point field as a float attribute."""
-    faces = mesh.boundary_faces
-    used, inverse = np.unique(faces, return_inverse=True)
-    me = bpy.data.meshes.new(name)
-    me.vertices.add(len(used))
-    me.vertices.foreach_set("co", mesh.points[used].astype(np.float32).ravel())
-    me.loops.add(faces.size)
-    me.loops.foreach_set("vertex_index", inverse.astype(np.int32).ravel())
-    me.polygons.add(len(faces))
-    me.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(len(faces), 3, dtype=np.int32))
-    for fname, values in mesh.point_data.items():
-        attr = me.attributes.new(name=fname[:63], type="FLOAT", domain="POINT")
-        attr.data.foreach_set("value", values[used].astype(np.float32))
-    me.update(calc_edges=True)
-    me.validate(clean_customdata=False)
-    return me
+    used, inverse = np.unique(mesh.boundary_faces, return_inverse=True)
+    return triangle_mesh(name, mesh.points[used], inverse.reshape(-1, 3),
+                         {k: v[used] for k, v in mesh.point_data.items()}, validate=True)
 
 
 def create_object(context, mesh, name: str, field: str | None = None) -> bpy.types.Object:

@@ -2,6 +2,7 @@
 written as PNG (8-bit sRGB) or EXR (linear float, premultiplied)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 
@@ -61,9 +62,9 @@ def render_object(ob, camera):
     else:
         res = object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3])
     light = object_light(ob)
-    if not light["headlight"]:
-        d = m[:3, :3] @ np.asarray(light["direction"], float)
-        light["direction"] = tuple(d / np.linalg.norm(d))
+    if light.direction is not None:  # object space -> world space, as the renderer wants it
+        d = m[:3, :3] @ np.asarray(light.direction, float)
+        light = dataclasses.replace(light, direction=tuple(d / np.linalg.norm(d)))
     return render_offscreen(world_mesh(mesh, m), camera, object_table(ob), res.order, res.group_spans,
                             light=light, field=object_field(ob, mesh))
 

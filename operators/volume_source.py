@@ -32,11 +32,14 @@ def object_transfer_function(ob) -> TransferFunction:
     return TransferFunction.preset(s.tf_preset, lo, hi, density=float(s.density))
 
 
-def object_light(ob) -> dict:
+def object_light(ob):
+    """The panel's lighting settings as the core's one light schema (direction in object space)."""
+    from ..core.optics.lighting import Light
+
     s = ob.tetra
-    return dict(ambient=float(s.ambient), diffuse=float(s.diffuse), specular=float(s.specular),
-                exponent=float(s.spec_exponent), weight=None if s.spec_weight_auto else float(s.spec_weight),
-                headlight=s.light_mode == "headlight", direction=tuple(s.light_direction))
+    return Light(float(s.ambient), float(s.diffuse), float(s.specular), float(s.spec_exponent),
+                 None if s.light_mode == "headlight" else tuple(s.light_direction),
+                 weight=None if s.spec_weight_auto else float(s.spec_weight))
 
 
 def object_field(ob, mesh):

@@ -106,7 +106,7 @@ VIEWS: dict[str, ViewPreset] = {
         note="NASA combustion chamber, density"),
 }
 
-# What the ready-to-open scenes and the README gallery show (issue 7, item 4).
+# What the ready-to-open scenes and the README gallery show.
 SCENE_NAMES = ("gears", "blunt_fin", "cavity_sphere", "pinwheel_bars", "bucky", "fire_room", "comb")
 SAMPLE_VIEWS = tuple(n for n, v in VIEWS.items() if v.source == "sample")
 DATA_VIEWS = tuple(n for n, v in VIEWS.items() if v.source == "data")
@@ -212,8 +212,7 @@ def scene_settings(mesh, name: str, width: int = 960, height: int = 720) -> dict
         "name": name, "field": view_field(mesh, name), "range": [lo, hi],
         "ramp": [[float(p[0]), float(p[1]), float(p[2]), float(p[3]), float(p[4] / peak)] for p in pts],
         "density": peak * peak_density(mesh, name),
-        "light": {"ambient": v.light.ambient, "diffuse": v.light.diffuse, "specular": v.light.specular,
-                  "exponent": v.light.shininess, "direction": v.light.direction},
+        "light": v.light.to_dict(),
         "camera": {"eye": cam.eye.tolist(), "target": (cam.eye + cam.forward).tolist(), "up": cam.up.tolist(),
                    "fov_deg": cam.fov_deg, "width": width, "height": height},
         "note": v.note,

@@ -1,4 +1,4 @@
-"""Convexification (issue 3): exterior volume, cutting loop, result object, export.
+"""Convexification: exterior volume, cutting loop, result object, export.
 
 Truth comes from meshes whose answer is known by construction (cube grids with cubes
 removed) and from the invariant checker, which is itself shown to catch broken results.

@@ -1,4 +1,4 @@
-"""Exterior volume exactness (issue 3, item 4): container minus the mesh's solid.
+"""Exterior volume exactness: container minus the mesh's solid.
 
 Two mechanisms made comb's exterior differ from hull volume minus mesh volume:
 1. manifold3d's QuickHull drops points within ~1e-7 x the largest coordinate of a face, so

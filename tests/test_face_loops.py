@@ -1,4 +1,4 @@
-"""Face loops of the imaginary cells (issue 3): every face of a cell is a simple planar
+"""Face loops of the imaginary cells: every face of a cell is a simple planar
 polygon whose loop has exactly its triangles' area vector.
 
 Hand-built box cells reproduce the ways the face construction went wrong on the real

@@ -104,7 +104,7 @@ def perspective(fov, aspect, near, far):
 
 
 def pixel_rays(view, width, height, fov):
-    """Unit ray directions per pixel (row 0 at the top), issue 5 item 7's contract."""
+    """Unit ray directions per pixel (row 0 at the top)."""
     t = np.tan(np.radians(fov) / 2)
     i, j = np.meshgrid(np.arange(width), np.arange(height))
     x = (2 * (i + 0.5) / width - 1) * t * width / height
@@ -115,7 +115,7 @@ def pixel_rays(view, width, height, fov):
 
 
 class View:
-    """A pinhole camera (pixel rays of issue 5 item 7), or with ``ortho_half_height`` an
+    """A pinhole camera (the pixel rays of core.camera), or with ``ortho_half_height`` an
     orthographic one: parallel rays from the pixel centres of an image plane through the
     eye, half height ``ortho_half_height``, half width scaled by W/H."""
 
@@ -177,8 +177,7 @@ def ray_segments(mesh, origins, dirs, chunk=512):
 
 def shade(seg12, i_f, i_b, light):
     """core.lighting.shade_segment (the formula the GPU must mirror) on exact integrals."""
-    lt = Light(light["ambient"], light["diffuse"], light["specular"], light["exponent"],
-               None if light.get("headlight", True) else tuple(light["direction"]))
+    lt = Light.from_dict(light)
     out = shade_segment(seg12, i_f, i_b, None, lt)
     return out[:, :3], out[:, 3]
 
@@ -194,7 +193,7 @@ def segment_colours(mesh, grads, view, tf, light):
     s_f, s_b = (lf * f[vi]).sum(1), (lb * f[vi]).sum(1)
     g_f, g_b = np.einsum("nk,nkc->nc", lf, grads[vi]), np.einsum("nk,nkc->nc", lb, grads[vi])
     seg = integrate_segments(tf, s_f, s_b, t_out - t_in, ds_cells=256)
-    if light.get("headlight", True):
+    if light.get("direction") is None:
         L = -d
     else:
         L = np.broadcast_to(np.asarray(light["direction"], float) / np.linalg.norm(light["direction"]), d.shape)
@@ -264,9 +263,9 @@ def mpvo_nc(mesh, eye, direction=None):
 # ----------------------------------------------------------------------------- fixtures
 TF = TransferFunction([[0.0, 0.1, 0.3, 1.0, 0.2], [0.45, 0.2, 1.0, 0.4, 1.5], [0.6, 1.0, 0.9, 0.1, 0.4],
                        [1.0, 1.0, 0.2, 0.1, 2.5]], range=(0.0, 1.0))
-AMBIENT = dict(ambient=1.0, diffuse=0.0, specular=0.0, exponent=16.0, headlight=True)
-LIT = dict(ambient=0.4, diffuse=0.8, specular=0.6, exponent=8.0, headlight=True)
-FIXED = dict(ambient=0.2, diffuse=1.0, specular=0.8, exponent=16.0, headlight=False, direction=(0.3, -0.8, 0.6))
+AMBIENT = dict(ambient=1.0, diffuse=0.0, specular=0.0, exponent=16.0)
+LIT = dict(ambient=0.4, diffuse=0.8, specular=0.6, exponent=8.0)
+FIXED = dict(ambient=0.2, diffuse=1.0, specular=0.8, exponent=16.0, direction=(0.3, -0.8, 0.6))
 
 
 def _error_stats(a, b):
@@ -334,7 +333,7 @@ def gpu(tmp_path_factory):
     for w in (0.0, 1.0):
         jobs.append(_job(sc, f"lit_w{w:g}", "convex", sc.v_convex, sc.order_convex, dict(LIT, weight=w)))
     jobs.append(_job(sc, "diffuse_only", "convex", sc.v_convex, sc.order_convex,
-                     dict(ambient=0.0, diffuse=1.0, specular=0.0, exponent=8.0, headlight=True)))
+                     dict(ambient=0.0, diffuse=1.0, specular=0.0, exponent=8.0)))
     d = tmp_path_factory.mktemp("gpu")
     with open(d / "jobs.pkl", "wb") as f:
         pickle.dump(jobs, f)
@@ -435,7 +434,7 @@ def test_specular_strength_zero_ignores_exponent(gpu):
 
 def test_diffuse_term_matches_reference(gpu):
     sc, img = gpu
-    light = dict(ambient=0.0, diffuse=1.0, specular=0.0, exponent=8.0, headlight=True)
+    light = dict(ambient=0.0, diffuse=1.0, specular=0.0, exponent=8.0)
     ref = exact_image(sc.convex, sc.grads["convex"], sc.v_convex, TF, light)
     mean, p99, mx = _error_stats(img["diffuse_only"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
@@ -668,7 +667,8 @@ def test_packing_reproduces_vertex_fields_and_planes():
 def test_renderer_rejects_bad_input_clearly():
     from types import SimpleNamespace
 
-    from tetra_convexify.gpu_draw.renderer import VolumeRenderer, light_params
+    from tetra_convexify.core.optics.lighting import as_light
+    from tetra_convexify.gpu_draw.renderer import VolumeRenderer
 
     mesh = cube_grid((1, 1, 1))
     r = VolumeRenderer()
@@ -683,9 +683,9 @@ def test_renderer_rejects_bad_input_clearly():
     with pytest.raises(ValueError, match="scalar range"):
         r.set_tables(SimpleNamespace(tex0=t, tex1=t, tex2=t, lo=1.0, hi=1.0, ref_length=1.0))
     with pytest.raises(ValueError, match="unknown light"):
-        light_params(dict(ambiant=1.0))
+        as_light(dict(ambiant=1.0))
     with pytest.raises(ValueError, match="specular"):
-        light_params(dict(specular=-1.0))
+        as_light(dict(specular=-1.0))
     # imaginary cells (ids >= n_tets, or masked) drop out and group spans follow them
     r.set_mesh(mesh, "f", real_mask=np.array([1, 1, 0, 1, 1, 1], bool))
     order, spans = r.prepare_order([5, 7, 2, 4, 3, 1, 0, 9], [[1, 6]])

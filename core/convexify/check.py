@@ -1,4 +1,4 @@
-"""Invariants of a convexification (issue 3, item 4), as one reusable check.
+"""Invariants of a convexification, as one reusable check.
 
 ``check_convexification(mesh, conv)`` returns the problems it finds (empty when valid):
 cells convex and closed, interior-disjoint (manifold3d union volume equals the sum),

@@ -71,7 +71,7 @@ def render_exact(mesh, camera: Camera, tf: TransferFunction, light=None, density
                          (fr.pixel, fr.tet, fr.t_in, fr.t_out, fr.s_f, fr.s_b, fr.G_f, fr.G_b)))
         I_f, I_b = segment_light_dots(fr, dirs, light)
         vals = integrate_segments(tf, fr.s_f, fr.s_b, fr.length, density_scale,
-                                  spec_dots=(I_f, I_b) if exact_spec else None, shininess=light.shininess,
+                                  spec_dots=(I_f, I_b) if exact_spec else None, exponent=light.exponent,
                                   **quadrature)
         rgba = shade_exact(vals, I_f, I_b, light) if exact_spec else shade_segment(vals, I_f, I_b, None, light)
         image += composite_sorted(fr.pixel, rgba[:, :3], vals[:, 3], H * W)

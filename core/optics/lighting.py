@@ -19,7 +19,7 @@ rendering is k_a = 1, k_d = k_s = 0 (``Light.preset("none")``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -29,7 +29,7 @@ class Light:
     ambient: float = 1.0     # k_a
     diffuse: float = 0.0     # k_d
     specular: float = 0.0    # k_s
-    shininess: float = 32.0  # p
+    exponent: float = 32.0  # p, the specular exponent
     direction: tuple | None = None  # towards the light, world space; None = headlight
     # w of G_spec = w G_f + (1 - w) G_b. None: the pre-integrated weight of each segment
     # (Meissner et al.: where along the segment the opacity accumulates); a number in
@@ -37,7 +37,7 @@ class Light:
     weight: float | None = None
 
     def __post_init__(self):
-        for k in ("ambient", "diffuse", "specular", "shininess"):
+        for k in ("ambient", "diffuse", "specular", "exponent"):
             v = getattr(self, k)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"light {k} must be finite and >= 0, got {v}")
@@ -71,14 +71,35 @@ class Light:
         return np.broadcast_to(d / np.linalg.norm(d), ray_dirs.shape)
 
 
+    def to_dict(self) -> dict:
+        """Plain JSON-able values (for subprocesses and stored settings); ``from_dict`` inverts it."""
+        return {"ambient": self.ambient, "diffuse": self.diffuse, "specular": self.specular,
+                "exponent": self.exponent, "weight": self.weight,
+                "direction": None if self.direction is None else [float(x) for x in self.direction]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Light":
+        unknown = set(d) - {f.name for f in fields(cls)}
+        if unknown:
+            raise ValueError(f"unknown light parameters {sorted(unknown)}; known: {sorted(f.name for f in fields(cls))}")
+        d = dict(d)
+        if d.get("direction") is not None:
+            d["direction"] = tuple(float(x) for x in d["direction"])
+        return cls(**d)
+
+
 def as_light(light) -> Light:
+    """The one light schema from what callers hold: None (unlit), a Light, a preset name, or
+    the dict of ``Light.to_dict``."""
     if light is None:
         return Light()
     if isinstance(light, Light):
         return light
     if isinstance(light, str):
         return Light.preset(light)
-    raise TypeError(f"light must be a Light or a preset name, got {type(light).__name__}")
+    if isinstance(light, dict):
+        return Light.from_dict(light)
+    raise TypeError(f"light must be a Light, a preset name or a dict of its fields, got {type(light).__name__}")
 
 
 def shade_segment(values: np.ndarray, I_f, I_b, G_spec_dot_L=None, light: Light = Light()) -> np.ndarray:
@@ -100,7 +121,7 @@ def shade_segment(values: np.ndarray, I_f, I_b, G_spec_dot_L=None, light: Light 
         else:
             w = float(light.weight)
         gs = w * I_f + (1 - w) * I_b if G_spec_dot_L is None else np.asarray(G_spec_dot_L, dtype=np.float64)
-        rgb = rgb + (light.specular * s * np.abs(gs) ** light.shininess)[:, None]
+        rgb = rgb + (light.specular * s * np.abs(gs) ** light.exponent)[:, None]
     alpha = -np.expm1(-v[:, 3])
     return np.column_stack([rgb, alpha])
 
@@ -111,7 +132,7 @@ def shade_exact(values: np.ndarray, I_f, I_b, light: Light = Light()) -> np.ndar
     exact integral of |G(t).L|^p (column 12) instead of the representative-gradient estimate."""
     v = np.asarray(values, dtype=np.float64)
     light = as_light(light)
-    out = shade_segment(v[:, :12], I_f, I_b, None, Light(light.ambient, light.diffuse, 0.0, light.shininess, light.direction))
+    out = shade_segment(v[:, :12], I_f, I_b, None, Light(light.ambient, light.diffuse, 0.0, light.exponent, light.direction))
     if light.specular:
         if v.shape[1] < 13:
             raise ValueError("shade_exact needs the exact specular integral (column 12) when k_s > 0")

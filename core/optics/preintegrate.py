@@ -42,6 +42,7 @@ All pairs with the same index distance and all l are one array operation.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -140,17 +141,6 @@ def _stacked(table: PreintegrationTable) -> np.ndarray:
     return st
 
 
-def _g1(y: np.ndarray) -> np.ndarray:
-    """(1 - e^-y (1 + y)) / y = int_0^1 y x e^(-y x) dx, stable for small y."""
-    out = np.empty_like(y)
-    small = y < 1e-3
-    ys = y[small]
-    out[small] = ys / 2 - ys * ys / 3 + ys ** 3 / 8
-    yl = y[~small]
-    out[~small] = -(np.expm1(-yl) + yl * np.exp(-yl)) / yl
-    return out
-
-
 def preintegrate(tf: TransferFunction, resolution=(128, 64), ref_length: float = 1.0,
                  density_scale: float = 1.0, substeps: int = 4) -> PreintegrationTable:
     """Build the three tables over tf.range; rho is tf's density times ``density_scale``."""
@@ -227,7 +217,7 @@ def preintegrate(tf: TransferFunction, resolution=(128, 64), ref_length: float =
 
 def integrate_segments(tf: TransferFunction, s_f, s_b, l, density_scale: float = 1.0, n_min: int = 1,
                        n_max: int = 256, ds_cells: int = 8, dtau: float = 0.3, order: int = 3,
-                       spec_dots=None, shininess: float = 32.0, max_steps: int = 1_000_000) -> np.ndarray:
+                       spec_dots=None, exponent: float = 32.0, max_steps: int = 1_000_000) -> np.ndarray:
     """(N, 12) exact-model integrals of many segments, in the table's channel layout, without a
     table. Each segment is cut at the knots of the transfer function, so that on every piece
     kappa and rho are linear in t and the optical depth is an exact quadratic; each piece gets
@@ -236,87 +226,39 @@ def integrate_segments(tf: TransferFunction, s_f, s_b, l, density_scale: float =
     reference renderer uses it.
 
     With ``spec_dots = (I_f, I_b)`` (signed G.L at front and back) a 13th column holds the exact
-    specular integral int_0^1 l rho T |(1 - t) I_f + t I_b|^shininess dt, which the table's
+    specular integral int_0^1 l rho T |(1 - t) I_f + t I_b|^exponent dt, which the table's
     (sf, sb) channels approximate with one representative gradient."""
     s_f = np.asarray(s_f, dtype=np.float64).ravel()
     s_b = np.asarray(s_b, dtype=np.float64).ravel()
     l = np.maximum(np.asarray(l, dtype=np.float64).ravel(), 0.0)
     N = len(s_f)
-    ncol = 12 if spec_dots is None else 13
-    out = np.zeros((N, ncol))
+    out = np.zeros((N, 12 if spec_dots is None else 13))
     if N == 0:
         return out
-    lo, hi = tf.range
     ks = tf.knots
-    ds = s_b - s_f
-    # Pieces: the knots strictly between s_f and s_b split each segment.
     smin, smax = np.minimum(s_f, s_b), np.maximum(s_f, s_b)
-    i0 = np.searchsorted(ks, smin, side="right")
-    c = np.maximum(np.searchsorted(ks, smax, side="left") - i0, 0)
-    c[ds == 0] = 0
-    npc = c + 1
+    first_knot = np.searchsorted(ks, smin, side="right")
+    inner = np.maximum(np.searchsorted(ks, smax, side="left") - first_knot, 0)  # knots strictly inside
+    inner[s_b == s_f] = 0
     # Memory bound: process about max_steps sub-steps (estimated by pieces) per pass.
-    if N > 1 and int(npc.sum()) * 4 > max_steps:
-        step = max(1, int(N * max_steps / (4 * int(npc.sum()))))
+    if N > 1 and int((inner + 1).sum()) * 4 > max_steps:
+        step = max(1, int(N * max_steps / (4 * int((inner + 1).sum()))))
         for a in range(0, N, step):
             b = min(N, a + step)
             sd = None if spec_dots is None else (np.asarray(spec_dots[0]).ravel()[a:b], np.asarray(spec_dots[1]).ravel()[a:b])
             out[a:b] = integrate_segments(tf, s_f[a:b], s_b[a:b], l[a:b], density_scale, n_min, n_max, ds_cells,
-                                          dtau, order, sd, shininess, max_steps)
+                                          dtau, order, sd, exponent, max_steps)
         return out
-    pseg = np.repeat(np.arange(N), npc)
-    pstart = np.cumsum(npc) - npc
-    j = np.arange(len(pseg)) - pstart[pseg]  # piece index within its segment
-    asc = ds[pseg] > 0
-    safe_ds = np.where(ds == 0, 1.0, ds)
-    def knot_t(k):  # t of the k-th inner knot (1-based) of each piece's segment
-        idx = np.where(asc, i0[pseg] + k - 1, i0[pseg] + c[pseg] - k)
-        return (ks[np.clip(idx, 0, len(ks) - 1)] - s_f[pseg]) / safe_ds[pseg]
-    ta = np.where(j == 0, 0.0, knot_t(j))
-    tb = np.where(j == c[pseg], 1.0, knot_t(j + 1))
-    span = np.maximum(tb - ta, 0.0)
-    va = tf.evaluate(s_f[pseg] + ta * ds[pseg])
-    vb = tf.evaluate(s_f[pseg] + tb * ds[pseg])
-    ra, rb = va[:, 3] * density_scale, vb[:, 3] * density_scale
-    lp = l[pseg]
-    ptau = lp * span * 0.5 * (ra + rb)  # exact: rho is linear on the piece
-    cum = np.cumsum(ptau)
-    tau0 = cum - ptau - (cum - ptau)[pstart][pseg]  # optical depth in front of each piece
-    n = np.ceil(np.maximum(lp * span * np.maximum(ra, rb) / dtau,
-                           np.abs(span * ds[pseg]) / (hi - lo) * ds_cells))
+    pc = _pieces(tf, s_f, s_b, l, first_knot, inner, density_scale)
+    n = np.ceil(np.maximum(pc.length * pc.span * np.maximum(pc.rho_a, pc.rho_b) / dtau,
+                           np.abs(pc.span * pc.ds) / (tf.range[1] - tf.range[0]) * ds_cells))
     n = np.clip(n, n_min, n_max).astype(np.int64)
-    sp = np.repeat(np.arange(len(pseg)), n)  # sub-step -> piece
-    k = np.arange(len(sp)) - (np.cumsum(n) - n)[sp]
-    h = (span / n)[sp]
-    xg, wg = np.polynomial.legendre.leggauss(order)
-    xg, wg = 0.5 * (xg + 1.0), 0.5 * wg
-    acc = np.zeros((len(sp), 9))
-    seg = pseg[sp]
-    if spec_dots is not None:
-        d_f = np.asarray(spec_dots[0], dtype=np.float64).ravel()[seg]
-        d_b = np.asarray(spec_dots[1], dtype=np.float64).ravel()[seg]
-    spn = np.where(span > 0, span, 1.0)[sp]
-    dv = (vb - va)[sp]
-    va_s, ra_s, drho, l_s, tau0_s, ta_s = va[sp], ra[sp], (rb - ra)[sp], lp[sp], tau0[sp], ta[sp]
-    for x, w in zip(xg, wg):
-        u = (k + x) * h  # distance in t from the piece start
-        frac = (u / spn)[:, None]
-        v = va_s + frac * dv
-        rho = ra_s + frac[:, 0] * drho
-        tau_t = tau0_s + l_s * (u * ra_s + drho * u * u / (2 * spn))
-        t = ta_s + u
-        e = (w * h) * l_s * rho * np.exp(-tau_t)
-        acc[:, 0:3] += e[:, None] * v[:, :3]
-        acc[:, 3] += e
-        acc[:, 4:7] += (e * t)[:, None] * v[:, :3]
-        acc[:, 7] += e * t
-        if spec_dots is not None:
-            acc[:, 8] += e * np.abs((1.0 - t) * d_f + t * d_b) ** shininess
-    sums = np.zeros((N, 9))
-    for col in range(9):
-        sums[:, col] = np.bincount(seg, weights=acc[:, col], minlength=N)
+    dots = None if spec_dots is None else tuple(np.asarray(d, dtype=np.float64).ravel() for d in spec_dots)
+    acc, seg = _quadrature(pc, n, order, dots, exponent)
+    sums = np.stack([np.bincount(seg, weights=acc[:, col], minlength=N) for col in range(9)], axis=1)
+    # channel layout of the table (see the module docstring): front = total - back moments
     out[:, 0:3] = sums[:, 0:3]
-    out[:, 3] = np.bincount(pseg, weights=ptau, minlength=N)
+    out[:, 3] = np.bincount(pc.segment, weights=pc.tau, minlength=N)
     out[:, 8:11] = sums[:, 4:7]
     out[:, 11] = sums[:, 7]
     out[:, 4:7] = sums[:, 0:3] - sums[:, 4:7]
@@ -324,3 +266,79 @@ def integrate_segments(tf: TransferFunction, s_f, s_b, l, density_scale: float =
     if spec_dots is not None:
         out[:, 12] = sums[:, 8]
     return out
+
+
+class _Pieces(NamedTuple):
+    """Pieces of segments between transfer-function knots: kappa and rho are linear on each."""
+
+    segment: np.ndarray  # (P,) segment of each piece
+    t_start: np.ndarray  # (P,) t in [0, 1] along the segment where the piece starts
+    span: np.ndarray     # (P,) length of the piece in t
+    ds: np.ndarray       # (P,) s_b - s_f of its segment
+    length: np.ndarray   # (P,) l of its segment
+    value_a: np.ndarray  # (P, 4) transfer function at the piece's start
+    value_b: np.ndarray  # (P, 4) and at its end
+    rho_a: np.ndarray    # (P,) density at the start (times density_scale)
+    rho_b: np.ndarray    # (P,) and at the end
+    tau: np.ndarray      # (P,) the piece's optical depth (exact: rho is linear)
+    tau_front: np.ndarray  # (P,) optical depth of the segment in front of the piece
+
+
+def _pieces(tf, s_f, s_b, l, first_knot, inner, density_scale) -> _Pieces:
+    """Cut every segment at the transfer function's knots strictly between s_f and s_b."""
+    ks = tf.knots
+    ds = s_b - s_f
+    npc = inner + 1
+    seg = np.repeat(np.arange(len(s_f)), npc)
+    pstart = np.cumsum(npc) - npc
+    j = np.arange(len(seg)) - pstart[seg]  # piece index within its segment
+    ascending = ds[seg] > 0
+    safe_ds = np.where(ds == 0, 1.0, ds)
+
+    def knot_t(k):  # t of the k-th inner knot (1-based) of each piece's segment
+        idx = np.where(ascending, first_knot[seg] + k - 1, first_knot[seg] + inner[seg] - k)
+        return (ks[np.clip(idx, 0, len(ks) - 1)] - s_f[seg]) / safe_ds[seg]
+
+    ta = np.where(j == 0, 0.0, knot_t(j))
+    tb = np.where(j == inner[seg], 1.0, knot_t(j + 1))
+    span = np.maximum(tb - ta, 0.0)
+    va = tf.evaluate(s_f[seg] + ta * ds[seg])
+    vb = tf.evaluate(s_f[seg] + tb * ds[seg])
+    ra, rb = va[:, 3] * density_scale, vb[:, 3] * density_scale
+    tau = l[seg] * span * 0.5 * (ra + rb)
+    cum = np.cumsum(tau)
+    tau_front = cum - tau - (cum - tau)[pstart][seg]
+    return _Pieces(seg, ta, span, ds[seg], l[seg], va, vb, ra, rb, tau, tau_front)
+
+
+def _quadrature(pc: _Pieces, n: np.ndarray, order: int, dots, exponent: float):
+    """Gauss-Legendre over ``n`` uniform sub-steps of every piece: per sub-step the moments
+    (int rho T c, int rho T, int t rho T c, int t rho T, specular) and the segment it belongs to."""
+    sp = np.repeat(np.arange(len(pc.segment)), n)  # sub-step -> piece
+    k = np.arange(len(sp)) - (np.cumsum(n) - n)[sp]
+    h = (pc.span / n)[sp]
+    xg, wg = np.polynomial.legendre.leggauss(order)
+    xg, wg = 0.5 * (xg + 1.0), 0.5 * wg
+    acc = np.zeros((len(sp), 9))
+    seg = pc.segment[sp]
+    if dots is not None:
+        d_f, d_b = dots[0][seg], dots[1][seg]
+    spn = np.where(pc.span > 0, pc.span, 1.0)[sp]
+    dv = (pc.value_b - pc.value_a)[sp]
+    va, ra, drho = pc.value_a[sp], pc.rho_a[sp], (pc.rho_b - pc.rho_a)[sp]
+    length, tau0, ta = pc.length[sp], pc.tau_front[sp], pc.t_start[sp]
+    for x, w in zip(xg, wg):  # a loop over the few quadrature nodes
+        u = (k + x) * h  # distance in t from the piece start
+        frac = (u / spn)[:, None]
+        v = va + frac * dv
+        rho = ra + frac[:, 0] * drho
+        tau_t = tau0 + length * (u * ra + drho * u * u / (2 * spn))
+        t = ta + u
+        e = (w * h) * length * rho * np.exp(-tau_t)
+        acc[:, 0:3] += e[:, None] * v[:, :3]
+        acc[:, 3] += e
+        acc[:, 4:7] += (e * t)[:, None] * v[:, :3]
+        acc[:, 7] += e * t
+        if dots is not None:
+            acc[:, 8] += e * np.abs((1.0 - t) * d_f + t * d_b) ** exponent
+    return acc, seg

@@ -59,7 +59,7 @@ def main(inp, outp):
         return SimpleNamespace(order=np.argsort(-key) if e[3] else np.argsort(key), group_spans=np.zeros((0, 2), int))
 
     src = VolumeSource(mesh=mesh, table=lambda: table, sort=sort, field="f",
-                       light=dict(ambient=1.0, diffuse=0.0, specular=0.0, exponent=8.0, headlight=True))
+                       light=dict(ambient=1.0, diffuse=0.0, specular=0.0, exponent=8.0))
     registry.set_source("Vol", src)
 
     def frame(view, fn):
