@@ -25,6 +25,14 @@ def gather_ranges(ptr: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     return np.repeat(st - (cs - ln), ln) + np.arange(total, dtype=ptr.dtype)
 
 
+def expand_counts(cnt: np.ndarray):
+    """For runs of lengths ``cnt`` (r,): (owner, rank), each (sum(cnt),): the run each element
+    belongs to and its position within the run."""
+    cnt = np.asarray(cnt)
+    owner = np.repeat(np.arange(len(cnt)), cnt)
+    return owner, np.arange(len(owner)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+
+
 def csr(n: int, src: np.ndarray, dst: np.ndarray):
     """(ptr (n+1,), targets) grouping edges by source."""
     order = np.argsort(src, kind="stable")
@@ -162,8 +170,5 @@ def pair_join(key_a: np.ndarray, key_b: np.ndarray):
     kb = key_b[ob]
     lo = np.searchsorted(kb, key_a, side="left")
     hi = np.searchsorted(kb, key_a, side="right")
-    cnt = hi - lo
-    i = np.repeat(np.arange(len(key_a)), cnt)
-    start = np.repeat(lo, cnt)
-    within = np.arange(len(i)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    return i, ob[start + within]
+    i, within = expand_counts(hi - lo)
+    return i, ob[lo[i] + within]

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import Camera
+from ..graph import expand_counts
 from ..mesh.gradients import mesh_vertex_gradients
 
 
@@ -192,8 +193,8 @@ def iter_fragments(mesh, camera: Camera, field: str | None = None, with_gradient
             tot = int(cnt.sum())
             if tot == 0:
                 continue
-            tet = np.repeat(ts, cnt)
-            q = np.arange(tot) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            run, q = expand_counts(cnt)
+            tet = ts[run]
             w = setup.width[tet]
             row = rj0[tet] + q // w
             col = setup.i0[tet] + q % w

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..graph import expand_counts
 from ..mesh.tetmesh import FACE_VERTS, TetMesh
 
 
@@ -85,8 +86,7 @@ def _candidates(x0, x1, y0, y1, half, res):
     nx = i1[tets] - i0[tets] + 1
     ny = j1[tets] - j0[tets] + 1
     cnt = nx * ny
-    rep = np.repeat(np.arange(len(tets)), cnt)
-    k = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    rep, k = expand_counts(cnt)
     ci = i0[tets][rep] + k % nx[rep]
     cj = j0[tets][rep] + k // nx[rep]
     return tets[rep], cj * res + ci

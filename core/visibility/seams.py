@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..graph import expand_counts
 from ..mesh.tetmesh import TetMesh
 
 
@@ -50,8 +51,7 @@ def _pairs_within_groups(keys: np.ndarray, ids: np.ndarray, side: np.ndarray):
     total = int(cnt.sum())
     if total == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    g = np.repeat(np.arange(len(start)), cnt)
-    k = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)  # rank within the group
+    g, k = expand_counts(cnt)  # group and rank within the group
     i = start[g] + k // n1[g]
     j = start[g] + n0[g] + k % n1[g]
     return ids[i], ids[j]
@@ -109,8 +109,7 @@ def match_seams(mesh: TetMesh, tol: float = 1e-6):
     ihi = np.floor((hi - origin) / h).astype(np.int64)
     span = ihi - ilo + 1
     cells = span.prod(axis=1)
-    rep = np.repeat(np.arange(len(ids)), cells)
-    k = np.arange(len(rep)) - np.repeat(np.cumsum(cells) - cells, cells)
+    rep, k = expand_counts(cells)
     sx, sy = span[rep, 0], span[rep, 1]
     cx = ilo[rep, 0] + k % sx
     cy = ilo[rep, 1] + (k // sx) % sy
