@@ -8,14 +8,23 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import warnings
 
+from .cli_checks import UsageError
 from .core.errors import MeshError
 
 
-class UsageError(Exception):
-    pass
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors, and '-1e3', '-inf' read as numbers, not options."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
 
 
 def _mesh(path, field=None):
@@ -116,15 +125,16 @@ def cmd_sort(args):
         t = time.perf_counter()
         res = sort_view(args.method, mesh, graph, eye=eye, direction=direction)
         times.append(time.perf_counter() - t)
+    split = _split_cells_info(mesh, res.order, args.out)
     if args.out:
-        np.save(args.out, np.asarray(mesh.cell_ids[res.order], dtype=np.int64))
+        _save_npy(args.out, np.asarray(mesh.cell_ids[res.order], dtype=np.int64))
     return {
         "file": str(args.mesh), "method": args.method, "tets": mesh.n_tets,
         "imaginary_cells": int(conv.n_cells) if conv is not None else 0,
         "aux_cells": int(conv.n_cells) if conv is not None else 0,  # the old name, for one release
         "cyclic_groups": [mesh.cell_ids[g].tolist() for g in res.groups],
         "sort_ms": 1000 * float(np.median(times)), "repeat": args.repeat,
-        **({"out": str(args.out)} if args.out else {}),
+        **({"out": str(args.out)} if args.out else {}), **split,
     }
 
 
@@ -143,10 +153,16 @@ def _camera(mesh, args):
         # Parallel projection covering the mesh's bounding sphere, looking along d.
         radius = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0])) / 2
         target = np.asarray(args.target, float) if args.target else centre
-        return Camera(eye=target - 2 * radius * d, target=target, up=args.up, width=w, height=h,
-                      orthographic=True, direction=d, ortho_scale=2.1 * radius)
+        try:
+            return Camera(eye=target - 2 * radius * d, target=target, up=args.up, width=w, height=h,
+                          orthographic=True, direction=d, ortho_scale=2.1 * radius)
+        except ValueError as e:
+            raise UsageError(f"camera: {e}") from None
     target = np.asarray(args.target, float) if args.target else centre
-    return Camera(eye=args.eye, target=target, up=args.up, fov_deg=args.fov, width=w, height=h)
+    try:
+        return Camera(eye=args.eye, target=target, up=args.up, fov_deg=args.fov, width=w, height=h)
+    except ValueError as e:  # e.g. the eye at the mesh centre, or up along the view
+        raise UsageError(f"camera: {e}") from None
 
 
 def cmd_render(args):
@@ -174,6 +190,7 @@ def cmd_render(args):
     # Presets have peak density 1 per world unit: scale so that the mesh is neither empty
     # nor opaque at --density-scale 1 (optical depth 4 across the bounding box).
     density = args.density_scale * (suggest_density_scale(mesh.bounds) if args.tf in PRESETS else 1.0)
+    _check_optical_depth(tf, density, mesh)
     camera = _camera(mesh, args)
     light = Light.preset(args.light)
     t0 = time.perf_counter()
@@ -232,16 +249,19 @@ def cmd_batch(args):
     from blender_env import built_zip, run_script
 
     rc = run_script(root / "tools" / "batch.py", args.rest, root / ".cache" / "batch_user", built_zip())
-    if rc != 0:
+    if rc not in (0, 2):  # 2: batch.py has printed its one-line errors (bad input)
         raise UsageError(f"batch failed (exit {rc})")
-    return None
+    return rc
 
+
+from .cli_checks import (check_args, check_optical_depth as _check_optical_depth, one_line as _one_line,  # noqa: E402
+                         save_npy as _save_npy, split_cells_info as _split_cells_info)
 
 COMMANDS = {"info": cmd_info, "convexify": cmd_convexify, "sort": cmd_sort, "render": cmd_render, "batch": cmd_batch}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="./run cli", description=__doc__.splitlines()[0])
+    p = _Parser(prog="./run cli", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("info", help="mesh statistics as JSON")
     s.add_argument("mesh")
@@ -283,22 +303,39 @@ _EXTRA_PARSERS = []
 def main(argv=None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["batch"]:  # everything after "batch" belongs to tools/batch.py
-        args = argparse.Namespace(command="batch", rest=argv[1:])
-    else:
-        args = parser.parse_args(argv)
     try:
-        result = COMMANDS[args.command](args)
+        with warnings.catch_warnings(record=True) as numeric:
+            warnings.simplefilter("always", RuntimeWarning)
+            if argv[:1] == ["batch"]:  # everything after "batch" belongs to tools/batch.py
+                args = argparse.Namespace(command="batch", rest=argv[1:])
+            else:
+                args = parser.parse_args(argv)
+                check_args(args)  # every argument and output before any work
+            result = COMMANDS[args.command](args)
+            text = None if result is None or isinstance(result, int) else json.dumps(result, indent=1, allow_nan=False)
     except (MeshError, UsageError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {_one_line(e)}", file=sys.stderr)
+        return 2
+    except OSError as e:  # an output that cannot be written: the user's to fix
+        print(f"error: {_one_line(e.filename or '')}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("error: out of memory (try a smaller --size or mesh)", file=sys.stderr)
         return 2
     except Exception as e:  # a clear line for the user; the trace only on request
         if os.environ.get("TETRA_DEBUG"):
             raise
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
+        print(f"error: {type(e).__name__}: {_one_line(e)}", file=sys.stderr)
         return 1
-    if result is not None:
-        print(json.dumps(result, indent=1))
+    if numeric and not os.environ.get("TETRA_DEBUG"):
+        print(f"warning: {len(numeric)} numerical warning(s), first: {_one_line(numeric[0].message)}", file=sys.stderr)
+    elif numeric:
+        for w in numeric:
+            print(f"warning: {w.category.__name__}: {w.message}", file=sys.stderr)
+    if isinstance(result, int):
+        return result
+    if text is not None:
+        print(text)
     return 0
 
 

@@ -35,6 +35,8 @@ class TetMesh:
                 degenerate are absent, so ids can be checked against the file)
     reoriented, dropped: how many tets the reader flipped or removed
     source:     file name the mesh came from ("" if generated)
+    cell_part:  (m,) int64, the index of each tet within its file cell: 0 for a tet, 0..k-1
+                for the k tets a hexahedron, wedge or pyramid was split into
     """
 
     points: np.ndarray
@@ -44,6 +46,7 @@ class TetMesh:
     reoriented: int = 0
     dropped: int = 0
     source: str = ""
+    cell_part: np.ndarray | None = None
 
     def __post_init__(self):
         pts = np.ascontiguousarray(self.points, dtype=np.float64)
@@ -53,6 +56,9 @@ class TetMesh:
         if tets.ndim != 2 or tets.shape[1] != 4:
             raise ValueError(f"tets must be (m, 4), got {tets.shape}")
         ids = np.arange(len(tets), dtype=np.int64) if self.cell_ids is None else np.asarray(self.cell_ids, dtype=np.int64)
+        part = np.zeros(len(tets), dtype=np.int64) if self.cell_part is None else np.asarray(self.cell_part, dtype=np.int64)
+        if ids.shape != (len(tets),) or part.shape != (len(tets),):
+            raise ValueError(f"cell_ids and cell_part must be ({len(tets)},), got {ids.shape} and {part.shape}")
         data = {str(k): np.ascontiguousarray(v, dtype=np.float64) for k, v in self.point_data.items()}
         for k, v in data.items():
             if v.shape != (len(pts),):
@@ -60,6 +66,7 @@ class TetMesh:
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "tets", tets)
         object.__setattr__(self, "cell_ids", ids)
+        object.__setattr__(self, "cell_part", part)
         object.__setattr__(self, "point_data", data)
 
     # ---- sizes -------------------------------------------------------------

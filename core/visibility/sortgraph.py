@@ -170,6 +170,10 @@ def build_sort_graph(mesh: TetMesh, conv=None, seams: bool = True, seam_tol: flo
         from .seams import match_seams
 
         ta, tb = match_seams(mesh, tol=seam_tol)
+        # Two faces of one tet thinner than the tolerance look like a seam: a tet is never in
+        # front of itself, so such pairs order nothing.
+        other = mesh.boundary_tet[ta] != mesh.boundary_tet[tb]
+        ta, tb = ta[other], tb[other]
         parts.append((mesh.boundary_tet[ta], mesh.boundary_tet[tb], bplanes[ta], SEAM))
     a = 0
     if conv is not None:
