@@ -90,7 +90,10 @@ def cmd_convexify(args):
     if args.export:
         from .core.convexify.export import export_cells
 
-        export_cells(conv, args.export)
+        try:
+            export_cells(conv, args.export)
+        except ValueError as e:  # e.g. a convex mesh has no imaginary cells to export
+            raise UsageError(f"--export {args.export}: {e}") from None
         out["export"] = str(args.export)
     return out
 

@@ -31,7 +31,7 @@ MAX_COORD = 1e30  # beyond this volumes (coordinates cubed) lose range, and Blen
 # Bounds on what a file can make the reader allocate: a compressed .vtu may expand at most
 # this many times its size (plus a floor), and a text .off may hold at most this many bytes per
 # line its header declares (plus a floor for comments).
-MAX_EXPANSION, EXPANSION_FLOOR = 64, 256 << 20
+MAX_EXPANSION, EXPANSION_FLOOR = 64, 64 << 20
 OFF_BYTES_PER_LINE, OFF_FLOOR = 1024, 64 << 20
 _CHUNK = 8 << 20
 
@@ -281,11 +281,14 @@ def _read_meshio(path: Path, fmt: str):
     except (Exception, SystemExit) as e:
         said = [s.strip() for s in chatter.getvalue().splitlines() if s.strip()]
         text = str(e).strip() if not isinstance(e, SystemExit) else ""
+        if isinstance(e, KeyError):  # meshio's tables have no entry for this cell type
+            text = f"unsupported cell type {text}"
         msg = (text.splitlines()[0] if text else "") or (said[0] if said else type(e).__name__)
         raise MeshError(f"cannot be read as {fmt}: {msg[:300]}", path) from None
-    lost = [str(w.message) for w in said_warnings if "cannot handle" in str(w.message)]
+    said = [str(w.message) for w in said_warnings] + chatter.getvalue().splitlines()
+    lost = [" ".join(t.split()) for t in said if "cannot handle" in t]
     if lost:  # meshio skips cell types it does not know; the file's cell ids would shift
-        raise MeshError(f"unsupported cell type: {lost[0].rstrip('.')}", path)
+        raise MeshError(f"unsupported cell type: {lost[0].replace('Warning: ', '').rstrip('.')}", path)
     points = np.asarray(m.points)
     if points.dtype.kind not in "fiu":
         raise MeshError(f"points are not numbers (type {points.dtype})", path)
