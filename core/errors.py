@@ -7,7 +7,8 @@ class MeshError(ValueError):
     def __init__(self, message: str, path: str = "", line: int | None = None):
         self.path = str(path)
         self.line = line
-        where = self.path
+        # one line always: a newline in a file name would split the message
+        where = self.path.replace("\n", "\\n").replace("\r", "\\r")
         if line is not None:
             where = f"{where}:{line}" if where else f"line {line}"
         super().__init__(f"{where}: {message}" if where else message)

@@ -58,6 +58,23 @@ def create_object(context, mesh, name: str, field: str | None = None) -> bpy.typ
     return ob
 
 
+def _one_line(text) -> str:
+    return str(text).replace("\n", "\\n").replace("\r", "\\r")
+
+
+def _create_or_nothing(context, mesh, name, field):
+    """create_object, or on failure remove whatever it had added to bpy.data and re-raise."""
+    before_meshes, before_objects = set(bpy.data.meshes), set(bpy.data.objects)
+    try:
+        return create_object(context, mesh, name, field)
+    except Exception:
+        for ob in set(bpy.data.objects) - before_objects:
+            bpy.data.objects.remove(ob)
+        for me in set(bpy.data.meshes) - before_meshes:
+            bpy.data.meshes.remove(me)
+        raise
+
+
 def select_only(context, objects):
     """Select exactly ``objects`` and make the last one active."""
     for ob in context.view_layer.objects.selected:
@@ -94,17 +111,21 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
                         warnings.simplefilter("always", MeshWarning)
                         mesh = read_mesh(path, field=self.field or None)
                 except MeshError as e:
-                    self.report({"ERROR"}, str(e))
+                    self.report({"ERROR"}, _one_line(e))
                     continue
                 except Exception as e:  # never a traceback in the UI
-                    self.report({"ERROR"}, f"{path}: could not import: {type(e).__name__}: {e}")
+                    self.report({"ERROR"}, _one_line(f"{path}: could not import: {type(e).__name__}: {e}"))
                     continue
                 for w in caught:
                     if issubclass(w.category, MeshWarning):
-                        self.report({"WARNING"}, str(w.message))
+                        self.report({"WARNING"}, _one_line(w.message))
                 wm.progress_update(int((k + 0.7) * step))
                 name = os.path.splitext(os.path.basename(path))[0]
-                ob = create_object(context, mesh, name, self.field or None)
+                try:
+                    ob = _create_or_nothing(context, mesh, name, self.field or None)
+                except Exception as e:  # the scene stays as it was
+                    self.report({"ERROR"}, _one_line(f"{path}: could not import: {type(e).__name__}: {e}"))
+                    continue
                 imported.append(ob)
                 extra = []
                 if mesh.reoriented:

@@ -186,13 +186,14 @@ def _limit_memory():
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
 
 
-def run_calls(calls: list[list[str]], tmp: Path, timeout=900) -> list[dict]:
+def run_calls(calls: list[list[str]], tmp: Path, timeout=900, limit=True) -> list[dict]:
     (tmp / "calls.json").write_text(json.dumps(calls))
     (tmp / "driver.py").write_text(DRIVER)
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     env.pop("TETRA_DEBUG", None)
     res = subprocess.run([sys.executable, str(tmp / "driver.py"), str(tmp / "calls.json"), str(tmp / "results.json")],
-                         capture_output=True, text=True, cwd=ROOT, timeout=timeout, env=env, preexec_fn=_limit_memory)
+                         capture_output=True, text=True, cwd=ROOT, timeout=timeout, env=env,
+                         preexec_fn=_limit_memory if limit else None)
     assert res.returncode == 0, f"the driver died (memory limit {MEMORY_LIMIT >> 20} MiB?):\n{res.stderr[-3000:]}"
     return json.loads((tmp / "results.json").read_text())
 
@@ -361,3 +362,104 @@ def test_real_processes_exit_2(hostile_files, tmp_path):
                           "--eye", "1", "1", "1", "--size", "100000", "100000", "--out", str(tmp_path / "x.png")],
                          capture_output=True, text=True, cwd=ROOT, timeout=300, preexec_fn=_limit_memory)
     assert res.returncode == 2 and res.stderr.startswith("error: --size 100000 100000"), res.stderr
+
+
+# ---- Blender: the import operator, drag and drop, and the batch job --------------------
+
+BLENDER_IMPORT = r'''
+import json, os, sys
+files = json.loads(ARGS[0])
+bpy.ops.wm.read_homefile(use_empty=True)
+fh = getattr(bpy.types, "IO_FH_tetra", None)
+out = {"file_handler": None if fh is None else [fh.bl_import_operator, fh.bl_file_extensions], "cases": {}}
+
+def state():
+    return {"objects": sorted(o.name for o in bpy.data.objects), "meshes": sorted(m.name for m in bpy.data.meshes),
+            "collections": sorted(c.name for c in bpy.data.collections), "scene_objects": len(bpy.context.scene.objects)}
+
+def attempt(**kw):
+    try:
+        ret = bpy.ops.import_mesh.tetra("EXEC_DEFAULT", **kw)
+        return {"ret": sorted(ret), "error": None}
+    except RuntimeError as e:  # how a script sees an operator's ERROR report
+        return {"ret": None, "error": str(e)}
+
+# The undo history: a marker step, then the failed imports, then one undo must remove the
+# marker (a failed import that pushed a step would be undone instead).
+bpy.ops.ed.undo_push(message="start")
+marker = bpy.data.objects.new("Marker", None)
+bpy.context.scene.collection.objects.link(marker)
+bpy.ops.ed.undo_push(message="marker")
+before = state()
+for name, path in files.items():
+    menu = attempt(filepath=path)                       # File > Import
+    drop = attempt(directory=os.path.dirname(path) + os.sep, files=[{"name": os.path.basename(path)}])  # drag and drop
+    out["cases"][name] = {"menu": menu, "drop": drop, "same_state": state() == before}
+bpy.ops.ed.undo()
+out["marker_after_undo"] = "Marker" in bpy.data.objects
+out["alive"] = True
+report(out)
+'''
+
+
+def _cli_lines(paths: dict, tmp: Path) -> dict:
+    """The CLI's error line per file, without the memory limit (as Blender runs): a file that
+    declares more than the limit allows gets meshio's own reason there."""
+    results = run_calls([["info", str(p)] for p in paths.values()], tmp, limit=False)
+    return {name: r["stderr"].strip() for name, r in zip(paths, results)}
+
+
+@pytest.mark.blender
+def test_blender_import_and_drop_refuse_bad_files(hostile_files, tmp_path):
+    from blender_harness import built_zip, run_in_blender
+
+    built_zip()
+    _, paths = hostile_files
+    src = paths["off_truncated"].parent
+    before = checksums(src)
+    expect = _cli_lines(paths, tmp_path)
+    res = run_in_blender(BLENDER_IMPORT, user_dir=tmp_path / "user", args=[json.dumps({k: str(v) for k, v in paths.items()})])
+    assert res["alive"]
+    op, exts = res["file_handler"]
+    assert op == "import_mesh.tetra" and {".off", ".vtu", ".vtk", ".msh"} <= set(exts.split(";"))
+    bad = []
+    for name, case in res["cases"].items():
+        cli_line = expect[name]
+        assert cli_line.startswith("error: ")
+        for how in ("menu", "drop"):
+            got = case[how]
+            # the status bar's one line is the CLI's line (after 'Error: ' / 'error: ')
+            if got["error"] is None or got["error"].strip().splitlines() != ["Error: " + cli_line[len("error: "):]]:
+                bad.append((name, how, got, cli_line))
+        if not case["same_state"]:
+            bad.append((name, "scene changed"))
+    assert not bad, bad
+    assert res["marker_after_undo"] is False  # no failed import pushed an undo step
+    assert checksums(src) == before
+
+
+@pytest.mark.blender
+def test_batch_reports_every_bad_file_and_goes_on(hostile_files, tmp_path):
+    _, paths = hostile_files
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb", "vtu_duplicate_hex", "off_extra_tets"):
+        os.link(paths[name], folder / paths[name].name)
+    write_mesh(make_sample("cube_grid", 1), folder / "zz_good.off")
+    before = checksums(folder)
+    expect = _cli_lines({n: folder / paths[n].name for n in ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb",
+                                                             "vtu_duplicate_hex", "off_extra_tets")}, tmp_path)
+    out = tmp_path / "out"
+    res = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "batch", "--input", str(folder), "--output", str(out),
+                          "--frames", "1", "--size", "8", "8", "--candidates", "2"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=900)
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert "Traceback" not in res.stderr + res.stdout
+    report = json.loads((out / "report.json").read_text())
+    by_file = {Path(m["file"]).name: m for m in report["meshes"]}
+    for name, line in expect.items():
+        assert by_file[Path(line.split(": ")[1].split(":")[0]).name]["error"] == line[len("error: "):]
+    errors = [ln for ln in res.stderr.splitlines() if ln.startswith("error: ")]
+    assert sorted(errors) == sorted(expect.values())
+    assert "error" not in by_file["zz_good.off"] and by_file["zz_good.off"]["tets"] == 6
+    assert checksums(folder) == before

@@ -40,7 +40,33 @@ def parse(argv):
     p.add_argument("--preset", default="rainbow", help="transfer function preset")
     p.add_argument("--format", choices=["png", "exr", "both"], default="png")
     p.add_argument("--export", default="glb", choices=["glb", "obj", "ply", "stl", "gltf"], help="exterior volume format")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    w, h = args.size
+    problems = [(args.frames < 0 or args.frames > 3600, f"--frames must be 0..3600, got {args.frames}"),
+                (not (1 <= w <= 16384 and 1 <= h <= 16384) or w * h > 1 << 24,
+                 f"--size {w} {h}: width and height must be 1..16384 with at most {1 << 24} pixels"),
+                (not 1 <= args.candidates <= 10000, f"--candidates must be 1..10000, got {args.candidates}"),
+                (args.seed < 0, f"--seed must be >= 0, got {args.seed}")]
+    for bad, msg in problems:
+        if bad:
+            p.exit(2, f"error: {msg}\n")
+    return args
+
+
+def one_line(text) -> str:
+    return str(text).replace("\n", "\\n").replace("\r", "\\r")
+
+
+def check_outputs(files, output) -> None:
+    """Refuse an output folder that is a file, or whose outputs would land on an input."""
+    if os.path.exists(output) and not os.path.isdir(output):
+        raise SystemExit(f"error: --output {one_line(output)}: is a file, not a folder")
+    inputs = {os.path.realpath(f) for f in files}
+    if os.path.isdir(output):
+        for f in os.listdir(output):
+            if os.path.realpath(os.path.join(output, f)) in inputs:
+                raise SystemExit(f"error: --output {one_line(output)}: {one_line(f)} there is (or links to) an input "
+                                 "mesh; refusing to overwrite it")
 
 
 def turntable_camera(mesh, frames_angle, elevation=25.0):
@@ -69,8 +95,18 @@ def process(path, args, addon):
     try:
         bpy.ops.import_mesh.tetra(filepath=path)
     except RuntimeError as e:
-        return {**entry, "error": str(e).replace("Error: ", "", 1).strip()}
+        return {**entry, "error": one_line(str(e).replace("Error: ", "", 1).strip())}
     ob = bpy.context.active_object
+    try:
+        return _process_object(ob, path, name, entry, args, storage, vs, t)
+    except Exception as e:  # one bad mesh never ends the batch: report it and go on
+        msg = str(e).replace("Error: ", "", 1).strip().splitlines()
+        return {**entry, "error": one_line(f"{path}: {msg[0] if msg else type(e).__name__}")}
+    finally:
+        bpy.data.objects.remove(ob)
+
+
+def _process_object(ob, path, name, entry, args, storage, vs, t):
     mesh = storage.load_mesh(ob.data)
     entry.update(tets=mesh.n_tets, points=mesh.n_points, boundary_faces=int(len(mesh.boundary_faces)),
                  convex=bool(mesh.is_convex()), import_seconds=time.perf_counter() - t)
@@ -99,7 +135,6 @@ def process(path, args, addon):
         frames.append({"frame": k, "files": files, "seconds": time.perf_counter() - t,
                        "sort_ms": info.get("sort_ms"), "cyclic_groups": info.get("cyclic_groups")})
     entry["frames"] = frames
-    bpy.data.objects.remove(ob)
     return entry
 
 
@@ -114,6 +149,7 @@ def main(argv):
         raise SystemExit(f"error: {args.input}: no such file or folder")
     if not files:
         raise SystemExit(f"error: {args.input}: no mesh files ({', '.join(EXTENSIONS)})")
+    check_outputs(files, args.output)
     os.makedirs(args.output, exist_ok=True)
     bpy.ops.wm.read_homefile(use_empty=True)
     report = {"meshes": [process(f, args, addon) for f in files]}
@@ -123,7 +159,7 @@ def main(argv):
     for m in bad:
         print(f"error: {m['error']}", file=sys.stderr)
     print(f"batch: {len(files) - len(bad)} of {len(files)} meshes done; report: {os.path.join(args.output, 'report.json')}")
-    return 1 if bad else 0
+    return 2 if bad else 0
 
 
 if __name__ == "__main__":
