@@ -127,3 +127,48 @@ def test_sort_ids_are_those_of_the_file(tmp_path):
     path.write_text("\n".join(lines) + "\n")
     cli("sort", path, "--direction", 0.2, 0.3, -1, "--method", "nc", "--out", tmp_path / "o.npy")
     assert sorted(np.load(tmp_path / "o.npy").tolist()) == list(range(1, len(tets)))
+
+
+def test_sort_order_ids_are_file_cell_ids_for_split_cells(tmp_path):
+    """A .vtu of two triangles, a line and eight hexahedra: ORDER.npy names file cells 3..10,
+    each once per tet, and the part file says which tet of its cell each entry is."""
+    from tetra_convexify.core.mesh.cell_split import split_cells
+
+    g = np.arange(3)
+    x, y, z = np.meshgrid(g, g, g, indexing="ij")
+    pts = np.stack([x, y, z], -1).reshape(-1, 3).astype(float)
+    idx = np.arange(27).reshape(3, 3, 3)
+    i, j, k = [a.ravel() for a in np.meshgrid(range(2), range(2), range(2), indexing="ij")]
+    c = lambda a, b, d: idx[i + a, j + b, k + d]
+    hexes = np.stack([c(0, 0, 0), c(1, 0, 0), c(1, 1, 0), c(0, 1, 0), c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)], 1)
+    path = tmp_path / "h.vtu"
+    meshio.write(str(path), meshio.Mesh(pts, [("triangle", np.array([[0, 1, 3], [1, 3, 4]])), ("line", np.array([[0, 1]])),
+                                              ("hexahedron", hexes)]), file_format="vtu")
+    out = cli("sort", path, "--direction", 0.2, 0.3, -1, "--method", "nc", "--out", tmp_path / "o.npy")
+    order = np.load(tmp_path / "o.npy")
+    part = np.load(out["part_out"])
+    tets, src = split_cells("hexahedron", hexes)  # independent: the split of each hexahedron
+    per_hex = np.bincount(src)
+    assert sorted(order.tolist()) == sorted((src + 3).tolist())
+    assert out["split_cells"] == len(hexes) and "once per tet" in out["ids"]
+    pairs = set(zip(order.tolist(), part.tolist()))
+    assert pairs == {(h + 3, p) for h in range(len(hexes)) for p in range(per_hex[h])}
+
+
+def test_sort_out_exact_path_missing_folder_and_exponent_numbers(tmp_path):
+    path = tmp_path / "g.off"
+    write_mesh(make_sample("cube_grid", 2), path)
+    target = tmp_path / "new" / "deeper" / "x"  # no .npy suffix, folder missing
+    out = cli("sort", path, "--eye", 10, "-1e3", 5, "--method", "centroid", "--out", target)
+    assert out["out"] == str(target) and target.is_file() and not Path(str(target) + ".npy").exists()
+    assert sorted(np.load(target).tolist()) == list(range(out["tets"]))
+    assert out["split_cells"] == 0 and "part_out" not in out
+
+
+def test_render_refuses_nonsense_density(tmp_path):
+    path = tmp_path / "g.off"
+    write_mesh(make_sample("cube_grid", 2), path)
+    for ds in ("-1", "0", "nan", "inf", "1e300"):
+        res = cli("render", path, "--eye", 5, 4, 3, "--out", tmp_path / "x.png", "--density-scale", ds, check=False)
+        assert res.returncode == 2 and len(res.stderr.splitlines()) == 1 and "density" in res.stderr, (ds, res.stderr)
+    assert not (tmp_path / "x.png").exists()

@@ -252,3 +252,139 @@ def test_meshio_bad_inputs(tmp_path):
         read_mesh(tmp_path / "x.stl")
     with pytest.raises(MeshError, match="file not found"):
         read_mesh(tmp_path / "missing.vtu")
+
+
+# ---- cell ids, higher-order and split cells, duplicates ------------------------------------
+
+def _grid_with_extras(tmp_path, ext, fmt):
+    """The 2^3 hex grid as hexahedra, preceded by two triangles and a line (not volumes)."""
+    pts, hexes = hex_grid(2)
+    cells = [("triangle", np.array([[0, 1, 2], [1, 2, 3]])), ("line", np.array([[0, 1]])), ("hexahedron", hexes)]
+    path = tmp_path / f"g{ext}"
+    meshio.write(str(path), meshio.Mesh(pts, cells), file_format=fmt)
+    return path, pts, hexes
+
+
+@pytest.mark.parametrize("fmt,ext", [("vtu", ".vtu"), ("vtk", ".vtk")])
+def test_cell_ids_are_file_ids_with_faces_lines_and_split_cells(tmp_path, fmt, ext):
+    path, pts, hexes = _grid_with_extras(tmp_path, ext, fmt)
+    mesh = read_mesh(path)
+    # Independent truth: the tets of file cell 3 + h tile hexahedron h, in VTK order (cells 0-2
+    # are two triangles and a line). Each tet's vertices are corners of that hexahedron.
+    assert set(np.unique(mesh.cell_ids)) == set(range(3, 3 + len(hexes)))
+    for h in range(len(hexes)):
+        mine = mesh.cell_ids == 3 + h
+        assert set(mesh.tets[mine].ravel()) <= set(hexes[h])
+        assert mesh.volumes[mine].sum() == pytest.approx(1.0)
+        assert sorted(mesh.cell_part[mine].tolist()) == list(range(int(mine.sum())))
+
+
+def test_every_order_of_higher_order_cells_keeps_its_corners(tmp_path):
+    pts, tets, _ = tet_grid(2)
+    rng = np.random.default_rng(1)
+    n = len(pts)
+    # extra (mid-edge, face, interior) nodes: points after the corners, unused by the corners
+    extra = rng.uniform(0, 2, (16, 3))
+    allp = np.vstack([pts, extra])
+    half = len(tets) // 2
+    cells = [("tetra", tets[:half])]
+    for ctype, k in (("tetra20", 20), ("tetra35", 35), ("tetra56", 56)):
+        t = tets[half:][{"tetra20": slice(0, 10), "tetra35": slice(10, 20), "tetra56": slice(20, None)}[ctype]]
+        tail = rng.integers(n, n + 16, (len(t), k - 4))
+        cells.append((ctype, np.hstack([t, tail])))
+    path = tmp_path / "ho.msh"
+    meshio.write(str(path), meshio.Mesh(allp, cells), file_format="gmsh22", binary=False)
+    mesh = read_mesh(path)
+    assert mesh.n_tets == len(tets)  # none dropped
+    assert np.array_equal(np.sort(np.sort(mesh.tets, axis=1), axis=0), np.sort(np.sort(tets, axis=1), axis=0))
+    assert mesh.volume == pytest.approx(8.0)
+
+
+def test_msh_mixing_tetra20_and_tetra_loads_every_cell(tmp_path):
+    pts, tets, _ = tet_grid(3)
+    n = len(pts)
+    allp = np.vstack([pts, np.random.default_rng(0).uniform(0, 3, (16, 3))])
+    half = len(tets) // 2
+    t20 = np.hstack([tets[half:], np.random.default_rng(2).integers(n, n + 16, (len(tets) - half, 16))])
+    path = tmp_path / "mix.msh"
+    meshio.write(str(path), meshio.Mesh(allp, [("tetra", tets[:half]), ("tetra20", t20)]), file_format="gmsh22", binary=False)
+    assert read_mesh(path).n_tets == len(tets) == 162
+
+
+def test_vtk_lagrange_cells_keep_their_corners(tmp_path):
+    # VTK_LAGRANGE_WEDGE (73) and VTK_LAGRANGE_PYRAMID (74): corners first, then higher nodes.
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1],
+                    [0.5, 0, 0], [0, 0, -1], [1, 0, -1], [0.5, 0.3, -0.5]], float)
+    # wedge: corners 0-5 + a mid-edge node 6 (volume 1/2); pyramid: base 0 1 8 7, apex 9 (volume 1/3 * 1 * 0.3)
+    text = ("# vtk DataFile Version 5.1\nv\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 10 double\n"
+            + " ".join(map(str, pts.ravel())) + "\n"
+            "CELLS 3 13\nOFFSETS vtktypeint64\n0 7 13\nCONNECTIVITY vtktypeint64\n0 1 2 3 4 5 6 0 1 8 7 9 6\n"
+            "CELL_TYPES 2\n73\n74\n")
+    path = tmp_path / "lag.vtk"
+    path.write_text(text)
+    types = [b.type for b in meshio.read(str(path)).cells]
+    assert types == ["VTK_LAGRANGE_WEDGE", "VTK_LAGRANGE_PYRAMID"]
+    mesh = read_mesh(path)
+    assert mesh.volumes[mesh.cell_ids == 0].sum() == pytest.approx(0.5)
+    assert mesh.volumes[mesh.cell_ids == 1].sum() == pytest.approx(0.3 / 3)
+    assert mesh.n_tets == 3 + 2
+
+
+@pytest.mark.parametrize("second,how", [("0 1 2 3", "with the same vertices"), ("1 0 2 3", "with the opposite orientation")])
+def test_duplicate_tets_refused_with_cell_ids(tmp_path, second, how):
+    pts, tets, field = tet_grid(2)
+    path = tmp_path / "d.off"
+    lines = [f"{len(pts)} {len(tets) + 1}"] + [f"{p[0]} {p[1]} {p[2]}" for p in pts] + [" ".join(map(str, t)) for t in tets]
+    k = len(tets)
+    a = tets[5]
+    lines.append(" ".join(map(str, a if second == "0 1 2 3" else a[[1, 0, 2, 3]])))
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(MeshError) as e:
+        read_mesh(path)
+    # the file's own numbering: tet 5 is on line 2 + n_points + 5, the copy on the last line
+    assert f"cells 5 and {k} are the same tet repeated {how} (lines {len(pts) + 7} and {len(pts) + 2 + k})" in str(e.value)
+
+
+def test_off_extra_lines_refused(tmp_path):
+    pts, tets, field = tet_grid(2)
+    path = tmp_path / "x.off"
+    write_off_text(path, pts, tets[:-1], field)
+    text = path.read_text().replace(f"{len(pts)} {len(tets) - 1}", f"{len(pts)} {len(tets) - 2}", 1)
+    path.write_text(text)
+    with pytest.raises(MeshError, match=rf":{len(pts) + len(tets)}: header declares {len(pts)} vertices and "
+                                        rf"{len(tets) - 2} tets, but 1 more line"):
+        read_mesh(path)
+
+
+def test_tiny_and_huge_coordinates(tmp_path):
+    pts, tets, field = tet_grid(2)
+    for s in (1e-200, 1e25):  # scale-free degeneracy test: nothing dropped at either scale
+        m = build_mesh_from(pts * s, tets)
+        assert m.dropped == 0 and m.n_tets == len(tets)
+    path = tmp_path / "h.off"
+    write_off_text(path, pts * 1e200, tets, field)
+    with pytest.raises(MeshError, match=r":3: point 1 has a coordinate beyond"):
+        read_mesh(path)
+
+
+def build_mesh_from(pts, tets):
+    from tetra_convexify.core.mesh.readers import build_mesh
+
+    return build_mesh(pts, tets, {})
+
+
+def test_thin_tet_sorts(tmp_path):
+    """A single tet of height 1e-10 of its size: its faces lie within the seam tolerance of
+    each other, which must not make a seam between a tet and itself."""
+    from tetra_convexify.core.convexify.cutting import convexify
+    from tetra_convexify.core.visibility.order_check import check_order
+    from tetra_convexify.core.visibility.sort import sort_view
+    from tetra_convexify.core.visibility.sortgraph import build_sort_graph
+
+    path = tmp_path / "thin.off"
+    path.write_text("4 1\n0 0 0\n1 0 0\n0 1 0\n0.3 0.3 1e-10\n0 1 2 3\n")
+    mesh = read_mesh(path)
+    graph = build_sort_graph(mesh, convexify(mesh))
+    res = sort_view("convex", mesh, graph, eye=np.array([5.0, 4.0, 3.0]))
+    assert res.order.tolist() == [0]
+    assert check_order(mesh, res.order, eye=np.array([5.0, 4.0, 3.0])).violations == 0
