@@ -172,3 +172,14 @@ def test_render_refuses_nonsense_density(tmp_path):
         res = cli("render", path, "--eye", 5, 4, 3, "--out", tmp_path / "x.png", "--density-scale", ds, check=False)
         assert res.returncode == 2 and len(res.stderr.splitlines()) == 1 and "density" in res.stderr, (ds, res.stderr)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_render_with_tets_behind_the_eye_prints_no_warnings(tmp_path):
+    path = tmp_path / "g.off"
+    mesh = make_sample("cube_grid", 2)
+    write_mesh(mesh, path)
+    centre = mesh.bounds.mean(axis=0)
+    eye = centre + [0.1, 0.05, 0.02]  # inside the mesh: some corners project from behind the eye
+    res = cli("render", path, "--eye", *eye, "--target", *(centre + [1, 0.3, 0.2]), "--out", tmp_path / "x.png",
+              "--size", 8, 8, check=False)
+    assert res.returncode == 0 and res.stderr == "", res.stderr

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import warnings
+
 import numpy as np
 
 from ..camera import Camera
@@ -76,8 +78,10 @@ class _TetSetup:
         ij, depth = camera.project(p.reshape(-1, 3))
         ij = ij.reshape(m, 4, 2)
         depth = depth.reshape(m, 4)
-        lo = np.nanmin(ij, axis=1)
-        hi = np.nanmax(ij, axis=1)
+        with warnings.catch_warnings():  # corners behind the eye project to NaN: handled below
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lo = np.nanmin(ij, axis=1)
+            hi = np.nanmax(ij, axis=1)
         i0 = np.ceil(lo[:, 0] - 1e-9)
         i1 = np.floor(hi[:, 0] + 1e-9)
         j0 = np.ceil(lo[:, 1] - 1e-9)
