@@ -6,10 +6,14 @@ The SCC algorithm is the coloring method (Orzan): trim nodes that cannot be on a
 (no live in-edges or no live out-edges, peeled level by level), propagate the maximum
 node id forward to a fixed point, and take each colour root's backward reachable set
 inside its colour as one component. Loops run per level / per round, never per node.
+When core/native runs (``native.kernel() == "native"``), strongly_connected_components and
+condensation_order use its linear-time Tarjan instead; this numpy code is the reference.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from . import native
 
 
 def gather_ranges(ptr: np.ndarray, nodes: np.ndarray) -> np.ndarray:
@@ -65,14 +69,32 @@ def _peel(n, src, dst, alive):
     return peeled
 
 
-def strongly_connected_components(n: int, src, dst):
-    """Component label (n,) of every node, labels 0..k-1; returns (labels, k)."""
+def _checked_edges(n: int, src, dst):
     src = np.asarray(src, dtype=np.int64)
     dst = np.asarray(dst, dtype=np.int64)
     if len(src) != len(dst):
         raise ValueError("src and dst differ in length")
     if len(src) and (min(src.min(), dst.min()) < 0 or max(src.max(), dst.max()) >= n):
         raise ValueError(f"edge endpoint out of range 0..{n - 1}")
+    return src, dst
+
+
+def _native_scc(n: int, src: np.ndarray, dst: np.ndarray):
+    """Tarjan in core/native: (labels (n,) int64 in topological order of the
+    condensation, level (k,) Kahn level of each component)."""
+    if n >= 2**31 or len(src) >= 2**31:
+        raise ValueError("graph too large for the native SCC (int32 indices)")
+    ptr, adj = csr(n, src, dst)
+    labels, level = native.scc(n, ptr, adj)
+    return labels.astype(np.int64), level.astype(np.int64)
+
+
+def strongly_connected_components(n: int, src, dst):
+    """Component label (n,) of every node, labels 0..k-1; returns (labels, k)."""
+    src, dst = _checked_edges(n, src, dst)
+    if native.kernel() == "native":
+        labels, level = _native_scc(n, src, dst)
+        return labels, len(level)
     labels = np.full(n, -1, dtype=np.int64)
     alive = np.ones(n, dtype=bool)
     k = 0
@@ -122,6 +144,10 @@ def condensation_order(n: int, src, dst):
 
     Returns (labels (n,), comp_levels: list of arrays of component ids); the
     condensation is acyclic, so every component appears exactly once."""
+    if native.kernel() == "native":
+        labels, level = _native_scc(n, *_checked_edges(n, src, dst))
+        by = np.argsort(level, kind="stable")  # components level by level (Kahn levels)
+        return labels, (np.split(by, np.cumsum(np.bincount(level))[:-1]) if len(level) else [])
     labels, k = strongly_connected_components(n, src, dst)
     cs, cd = labels[np.asarray(src, np.int64)], labels[np.asarray(dst, np.int64)]
     between = cs != cd

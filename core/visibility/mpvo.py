@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 import numpy as np
+from .. import native
 from ..graph import gather_ranges, strongly_connected_components
 from .sortgraph import TET_TET, SortGraph
 from ..camera import view_vector
@@ -42,6 +43,7 @@ class SortResult:
     method: str = "convex"
     levels: int = 0
     n_imaginary: int = 0
+    kernel: str = "numpy"  # which path sorted: "native" (core/native) or "numpy"
 
 
 class SortKernel:
@@ -309,10 +311,35 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
     orthographic ``direction`` (from the viewer into the scene). ``mesh`` (optional)
     supplies cell ids; without it tet_ids equal the internal indices."""
     t0 = time.perf_counter()
+    if native.kernel() == "native":
+        return _native_order(graph, eye, direction, mesh, method, t0)
     s = orient(graph, eye, direction)
     levels, _, node_groups, _ = _toposort(graph, s)
     seq = np.concatenate(levels) if levels else np.zeros(0, np.int32)
     return _finish(graph, mesh, seq, node_groups, t0, method, len(levels))
+
+
+def _native_tables(graph: SortGraph):
+    """(ptr (N+1,) int32, half-edges (2e, 2) int32) for core/native, cached on the graph."""
+    t = graph.__dict__.get("_native_tables")
+    if t is None:
+        ptr, iface, other, is_src = graph.csr
+        t = (np.ascontiguousarray(ptr, dtype=np.int32), native.half_edges(ptr, iface, other, is_src))
+        graph.__dict__["_native_tables"] = t
+    return t
+
+
+def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float) -> SortResult:
+    """The same sort in one compiled call: orientation, in-degrees, a FIFO Kahn queue
+    (a concatenation of the levels), and Tarjan's SCC on the cells left at a stall,
+    its components emitted in topological order, each cyclic one contiguously."""
+    kind, v = view_vector(eye, direction)
+    h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
+    ptr, he = _native_tables(graph)
+    seq, spans, n_levels, _ = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, h)
+    res = _finish(graph, mesh, seq, [seq[a:b] for a, b in spans], t0, method, n_levels)
+    res.kernel = "native"
+    return res
 
 
 def oriented_edges(graph: SortGraph, eye=None, direction=None):

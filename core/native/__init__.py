@@ -1,0 +1,217 @@
+"""Compiled kernels (src/kernels.c) through ctypes, with the numpy code as the reference.
+
+The library is looked up, in order: the file named by ``TETRA_CONVEXIFY_NATIVE_LIB``;
+the platform wheel ``tetra_convexify_native`` that the extension zip installs; in a
+development checkout, .cache/native/<platform>/ (built from the source on first use).
+At first use a self-test runs every kernel on small cases with known answers; when the
+library is missing or a test fails, ``kernel()`` says "numpy" and callers take the numpy
+path. ``TETRA_CONVEXIFY_KERNEL=numpy|native`` forces one (native raises NativeUnavailable
+when it cannot run). ctypes releases the GIL during every call.
+"""
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import os
+import threading
+from pathlib import Path
+
+import numpy as np
+
+ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
+ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
+ABI = 1  # must equal TC_ABI in kernels.c
+
+
+class NativeUnavailable(RuntimeError):
+    """The native kernels were forced but cannot run (the message says why)."""
+
+
+_lock = threading.Lock()
+_state: dict | None = None  # {"lib": CDLL | None, "path": str | None, "reason": str}
+
+_i32p = np.ctypeslib.ndpointer(np.int32, flags="C_CONTIGUOUS")
+_i8p = np.ctypeslib.ndpointer(np.int8, flags="C_CONTIGUOUS")
+_f64p = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+_i32 = ctypes.c_int32
+_i32ref = ctypes.POINTER(ctypes.c_int32)
+
+
+def _candidates():
+    env = os.environ.get(ENV_LIB)
+    if env:
+        yield Path(env), f"{ENV_LIB}={env}"
+        return
+    spec = importlib.util.find_spec("tetra_convexify_native")
+    if spec is not None and spec.submodule_search_locations:
+        for loc in spec.submodule_search_locations:
+            for f in sorted(Path(loc).glob("*tetra_kernels.*")):
+                if f.suffix in (".so", ".dll", ".dylib"):
+                    yield f, "wheel tetra_convexify_native"
+    from .build import NativeBuildError, dev_library
+
+    try:
+        dev = dev_library(build=True)
+    except NativeBuildError as e:
+        yield None, f"development build failed: {e}"
+        return
+    if dev is not None:
+        yield dev, "development build"
+
+
+def _bind(lib):
+    lib.tc_abi_version.restype = _i32
+    lib.tc_abi_version.argtypes = []
+    lib.tc_scc.restype = _i32
+    lib.tc_scc.argtypes = [_i32, _i32p, _i32p, _i32p, ctypes.c_void_p]
+    lib.tc_sort_view.restype = _i32
+    lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
+                                 _i32p, _i32p, _i32ref, _i32ref]
+
+
+def _load() -> dict:
+    reasons = []
+    for path, where in _candidates():
+        if path is None:
+            reasons.append(where)
+            continue
+        try:
+            lib = ctypes.CDLL(str(path))
+            _bind(lib)
+            abi = lib.tc_abi_version()
+            if abi != ABI:
+                raise OSError(f"library ABI {abi}, loader expects {ABI}")
+            self_test(lib)
+        except (OSError, AttributeError, AssertionError) as e:
+            reasons.append(f"{path} ({where}): {type(e).__name__}: {e}")
+            continue
+        return {"lib": lib, "path": str(path), "reason": f"loaded from {where}"}
+    return {"lib": None, "path": None, "reason": "; ".join(reasons) or "no native library found"}
+
+
+def library():
+    """The loaded, self-tested ctypes library, or None (``status()['reason']`` says why)."""
+    global _state
+    if _state is None:
+        with _lock:
+            if _state is None:
+                _state = _load()
+    return _state["lib"]
+
+
+def reset() -> None:
+    """Forget the loaded library (tests: load again with another environment)."""
+    global _state
+    with _lock:
+        _state = None
+
+
+def kernel() -> str:
+    """"native" or "numpy": the path the hot kernels take now."""
+    want = os.environ.get(ENV_KERNEL, "").strip().lower()
+    if want == "numpy":
+        return "numpy"
+    if want not in ("", "auto", "native"):
+        raise NativeUnavailable(f"{ENV_KERNEL}={want!r}: expected numpy, native or auto")
+    if library() is not None:
+        return "native"
+    if want == "native":
+        raise NativeUnavailable(f"{ENV_KERNEL}=native but the native library cannot run: {_state['reason']}")
+    return "numpy"
+
+
+def status() -> dict:
+    """{"kernel", "library", "reason"} for reports (cli info, the panel)."""
+    k = kernel()
+    return {"kernel": k, "library": _state["path"] if _state else None,
+            "reason": _state["reason"] if _state else f"{ENV_KERNEL}=numpy"}
+
+
+# ---------------------------------------------------------------------- wrappers
+
+def _c32(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.int32)
+
+
+def scc(n: int, ptr: np.ndarray, adj: np.ndarray, lib=None):
+    """Tarjan's SCC of the CSR graph (ptr (n+1,), adj): (labels (n,) numbered in
+    topological order of the condensation, level (k,) Kahn level of each component)."""
+    lib = lib or library()
+    labels = np.empty(n, dtype=np.int32)
+    level = np.empty(max(n, 1), dtype=np.int32)
+    k = lib.tc_scc(int(n), _c32(ptr), _c32(adj) if len(adj) else np.zeros(1, np.int32), labels,
+                   level.ctypes.data_as(ctypes.c_void_p))
+    if k < 0:
+        raise MemoryError("tc_scc: out of memory") if k == -1 else ValueError("tc_scc: bad input")
+    return labels, level[:k]
+
+
+def sort_view(n: int, ptr: np.ndarray, he: np.ndarray, src: np.ndarray, dst: np.ndarray,
+              plane: np.ndarray, h: np.ndarray, lib=None):
+    """Orientation + in-degrees + Kahn + SCC of a stall, in one call.
+
+    ptr (n+1,) int32, he (2e, 2) int32 (other, iface*2 + is_dst), src/dst (e,) int32,
+    plane (e, 4) float64, h (4,) the viewer's homogeneous point. Returns (seq (n,) int32
+    all nodes back to front, spans (g, 2) [start, end) of the cyclic groups in seq,
+    levels, stalled: number of nodes left when the plain Kahn sort stalled)."""
+    lib = lib or library()
+    e = len(src)
+    seq = np.empty(n, dtype=np.int32)
+    gp = np.empty(max(n + 1, 2), dtype=np.int32)
+    sgn = np.empty(max(e, 1), dtype=np.int8)
+    ng, nl = ctypes.c_int32(0), ctypes.c_int32(0)
+    dummy_i = np.zeros(1, np.int32)
+    left = lib.tc_sort_view(int(n), int(e), ptr, he.reshape(-1) if e else dummy_i, src if e else dummy_i,
+                            dst if e else dummy_i, plane.reshape(-1) if e else np.zeros(4), _f64(h), sgn,
+                            seq, gp, ctypes.byref(ng), ctypes.byref(nl))
+    if left < 0:
+        raise MemoryError("tc_sort_view: out of memory") if left == -1 else ValueError("tc_sort_view: bad input")
+    return seq, gp[:2 * ng.value].reshape(-1, 2).astype(np.int64), nl.value, left
+
+
+def _f64(a):
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:
+    """(2e, 2) int32 rows (other, iface*2 + is_dst) from a SortGraph's csr."""
+    he = np.empty((len(iface), 2), dtype=np.int32)
+    he[:, 0] = other
+    he[:, 1] = iface.astype(np.int32) * 2 + (~np.asarray(is_src, bool))
+    return he
+
+
+# ---------------------------------------------------------------------- self-test
+
+def self_test(lib) -> None:
+    """Run each kernel on small cases with known answers; AssertionError on a mismatch."""
+    # sort: a pinwheel 0 -> 1 -> 2 -> 0 with 2 -> 3 in front and 4 alone, plus the chain
+    # 5 -> 6 <- 7 (its last interface has the reversed plane): h = (0, 0, 0, 1) makes
+    # plane (0, 0, 0, +1) mean src behind dst
+    src = np.array([0, 1, 2, 2, 5, 6], np.int32)
+    dst = np.array([1, 2, 0, 3, 6, 7], np.int32)
+    plane = np.zeros((6, 4))
+    plane[:, 3] = [1, 1, 1, 1, 1, -1]
+    n = 8
+    owner = np.concatenate([src, dst])
+    order = np.argsort(owner, kind="stable")
+    ptr = np.zeros(n + 1, np.int32)
+    np.cumsum(np.bincount(owner, minlength=n), out=ptr[1:])
+    e = len(src)
+    he = half_edges(ptr, np.where(order < e, order, order - e), np.concatenate([dst, src])[order], order < e)
+    seq, spans, levels, left = sort_view(n, ptr, he, src, dst, plane, np.array([0, 0, 0, 1.0]), lib)
+    assert left == 4, f"sort self-test: {left} nodes left at the stall, expected 4"
+    assert seq[:3].tolist() == [4, 5, 7] and seq[3] == 6, f"sort self-test: order {seq.tolist()}"
+    assert sorted(seq[4:7].tolist()) == [0, 1, 2] and seq[7] == 3, f"sort self-test: order {seq.tolist()}"
+    assert spans.tolist() == [[4, 7]], f"sort self-test: groups {spans.tolist()}"
+    assert levels == 4, f"sort self-test: {levels} levels, expected 4"
+    # scc: {0, 1} -> {2, 3} -> 4, and 5 alone with a self-loop
+    s = np.array([0, 1, 1, 2, 3, 3, 5], np.int32)
+    d = np.array([1, 0, 2, 3, 2, 4, 5], np.int32)
+    p = np.zeros(7, np.int32)
+    np.cumsum(np.bincount(s, minlength=6), out=p[1:])
+    lab, lev = scc(6, p, d[np.argsort(s, kind="stable")], lib)
+    assert lab[0] == lab[1] and lab[2] == lab[3] and len(set(lab.tolist())) == 4, f"scc self-test: {lab.tolist()}"
+    assert lab[0] < lab[2] < lab[4], f"scc self-test: labels {lab.tolist()} not topological"
+    assert lev[lab[0]] == 0 and lev[lab[2]] == 1 and lev[lab[4]] == 2 and lev[lab[5]] == 0, \
+        f"scc self-test: levels {lev.tolist()}"
