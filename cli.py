@@ -44,7 +44,14 @@ def cmd_info(args):
         "fields": {k: list(mesh.field_range(k)) for k in mesh.point_data},
         "dropped": mesh.dropped,
         "reoriented": mesh.reoriented,
+        "native": _native_status(),
     }
+
+
+def _native_status():
+    from .core import native
+
+    return native.status()
 
 
 def _view_args(sub):
@@ -287,9 +294,11 @@ def main(argv=None) -> int:
         args = argparse.Namespace(command="batch", rest=argv[1:])
     else:
         args = parser.parse_args(argv)
+    from .core.native import NativeUnavailable
+
     try:
         result = COMMANDS[args.command](args)
-    except (MeshError, UsageError) as e:
+    except (MeshError, UsageError, NativeUnavailable) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except Exception as e:  # a clear line for the user; the trace only on request
@@ -298,6 +307,9 @@ def main(argv=None) -> int:
         print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     if result is not None:
+        from .core import native
+
+        result.setdefault("kernel", native.kernel())  # which path the hot kernels took
         print(json.dumps(result, indent=1))
     return 0
 

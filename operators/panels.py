@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import bpy
 
+from ..core import native
 from . import storage
 
 
@@ -68,6 +69,7 @@ class VIEW3D_PT_tetra_convexify(TetraSubPanel, bpy.types.Panel):
             info = last_sort_info(ob)
             if info:
                 box.label(text=f"Last sort: {info['sort_ms']:.1f} ms, cyclic groups: {info['cyclic_groups']}")
+            box.label(text=native.label())
             row = layout.row(align=True)
             row.operator("tetra.show_cells", icon="HIDE_OFF")
             row.operator("tetra.hide_cells", icon="HIDE_ON", text="")

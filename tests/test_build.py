@@ -105,9 +105,28 @@ def test_manifold3d_wheel_for_every_platform_and_python(contents, blender_ext):
     assert len(wheels) == len(BLENDER_PLATFORMS) * len(PYTHONS)
 
 
+MAGIC = {"man": (b"\x7fELF",), "win": (b"MZ\x90\x00", b"MZx\x00"), "mac": (b"\xcf\xfa\xed\xfe",)}  # ELF, PE, Mach-O 64
+
+
+def test_native_kernel_wheel_for_every_platform_and_python(contents, blender_ext, blender_zip):
+    wheels = [n for n in contents if n.endswith(".whl") and _wheel_parts(n)[0] == "tetra-convexify-native"]
+    for platform in BLENDER_PLATFORMS:
+        for py in PYTHONS:
+            hits = [w for w in wheels
+                    if blender_ext.blender_platform_compatible_with_wheel_platform(platform, _wheel_parts(w)[4])
+                    and {py, py[:1]} & set(blender_ext.python_versions_from_wheel(Path(w).name))]
+            assert len(hits) == 1, (platform, py, hits)
+    assert len(wheels) == len(BLENDER_PLATFORMS)  # py3-none: one binary serves both Pythons
+    with zipfile.ZipFile(blender_zip) as z:
+        for w in wheels:
+            with zipfile.ZipFile(z.open(w)) as wz:
+                libs = [n for n in wz.namelist() if "tetra_kernels." in n]
+                assert len(libs) == 1 and wz.read(libs[0])[:4] in MAGIC[_wheel_parts(w)[4][:3]], (w, libs)
+
+
 def test_every_pin_bundled_once_pure_ones_once(contents):
     pins = _pins()
-    wheels = [_wheel_parts(n) for n in contents if n.endswith(".whl")]
+    wheels = [_wheel_parts(n) for n in contents if n.endswith(".whl") and _wheel_parts(n)[0] != "tetra-convexify-native"]
     assert {w[0] for w in wheels} == set(pins)
     for name, version, _, abi, plat in wheels:
         assert version == pins[name], name

@@ -72,16 +72,21 @@ def make_wheel(lib: Path, plat: str, out_dir: Path, version: str) -> Path:
     return path
 
 
-def build_all(out_dir: Path = OUT) -> list[Path]:
+def build_all(out_dir: Path = OUT) -> dict[str, Path]:
     """Compile every platform (into .cache/native/<platform>/) and write its wheel."""
     version = _version()
-    wheels = []
+    wheels = {}
     for stale in out_dir.glob(f"{DIST}-*.whl") if out_dir.is_dir() else ():
-        stale.unlink()
+        stale.unlink()  # another version's wheels must not be bundled
+    want = nb.source_stamp()
     for plat, (_, libname, _) in nb.TARGETS.items():
-        lib = nb.compile_library(plat, ROOT / ".cache" / "native" / "release" / plat / libname)
-        wheels.append(make_wheel(lib, plat, out_dir, version))
-        print(f"[native] {plat}: {libname} {lib.stat().st_size} bytes -> {wheels[-1].name}", file=sys.stderr)
+        lib = ROOT / ".cache" / "native" / "release" / plat / libname
+        stamp = lib.with_name(lib.name + ".stamp")
+        if not (lib.is_file() and stamp.is_file() and stamp.read_text().strip() == want):
+            nb.compile_library(plat, lib)  # only when the source or the flags changed
+            stamp.write_text(want + "\n")
+        wheels[plat] = make_wheel(lib, plat, out_dir, version)
+        print(f"[native] {plat}: {libname} {lib.stat().st_size} bytes -> {wheels[plat].name}", file=sys.stderr)
     return wheels
 
 
@@ -98,7 +103,7 @@ def main(argv=None) -> int:
                 return 0
             print(path)
         else:
-            for w in build_all(args.out):
+            for w in build_all(args.out).values():
                 print(w)
     except nb.NativeBuildError as e:
         print(f"build_native: error: {e}", file=sys.stderr)

@@ -215,3 +215,12 @@ def self_test(lib) -> None:
     assert lab[0] < lab[2] < lab[4], f"scc self-test: labels {lab.tolist()} not topological"
     assert lev[lab[0]] == 0 and lev[lab[2]] == 1 and lev[lab[4]] == 2 and lev[lab[5]] == 0, \
         f"scc self-test: levels {lev.tolist()}"
+
+
+def label() -> str:
+    """One line for the UI, never raising: which kernels run and, for numpy, why."""
+    try:
+        k = kernel()
+    except NativeUnavailable as e:
+        return f"Kernels: numpy ({e})"
+    return "Kernels: native (compiled)" if k == "native" else "Kernels: numpy"

@@ -1,0 +1,37 @@
+"""The compiled kernels inside Blender: the built zip installs the platform wheel
+tetra_convexify_native, the add-on loads the library from it (not from the checkout),
+passes its self-test and sorts a convexified sample with it; the order passes the ray
+checker run in the same process."""
+import pytest
+
+from blender_harness import blender_zip, run_in_blender  # noqa: F401 (fixture)
+
+pytestmark = pytest.mark.blender
+
+
+def test_installed_extension_loads_and_runs_the_native_kernels(blender_zip, tmp_path):
+    script = """
+        import importlib, os
+        os.environ.pop("TETRA_CONVEXIFY_KERNEL", None)
+        os.environ.pop("TETRA_CONVEXIFY_NATIVE_LIB", None)
+        native = importlib.import_module(ADDON + ".core.native")
+        mpvo = importlib.import_module(ADDON + ".core.visibility.mpvo")
+        sg = importlib.import_module(ADDON + ".core.visibility.sortgraph")
+        chk = importlib.import_module(ADDON + ".core.visibility.order_check")
+        gen = importlib.import_module(ADDON + ".sample_scenes.gen_grid")
+        blocks = importlib.import_module(ADDON + ".sample_scenes.gen_blocks")
+        st = native.status()
+        mesh, conv = gen.voxel_mesh_and_boxes(blocks.tunnel_keep(2))
+        g = sg.build_sort_graph(mesh, conv)
+        view = {"eye": mesh.bounds[1] * 2.5}
+        res = mpvo.mpvo_order(g, mesh=mesh, **view)
+        c = chk.check_order(mesh, res.order, groups=res.groups, resolution=40, **view)
+        report({"status": st, "kernel": res.kernel, "pairs": c.pairs, "violations": c.violations,
+                "label": native.label()})
+    """
+    res = run_in_blender(script, user_dir=tmp_path / "user")
+    st = res["status"]
+    assert st["kernel"] == "native", st
+    assert "wheel" in st["reason"] and "extensions" in st["library"], st
+    assert res["kernel"] == "native" and res["label"].startswith("Kernels: native")
+    assert res["pairs"] > 100 and res["violations"] == 0, res
