@@ -1,7 +1,7 @@
-"""Per-view visibility sort speed, 10k to 1M+ tets, all methods side by side in one run.
+"""Per-view visibility sort speed, 10k to 1.3M tets, all methods side by side in one run.
 
     .venv/bin/python bench/sort.py [--quick] [--views N] [--sizes 10000 100000 ...]
-                                   [--conv hand|convexify]
+                                   [--conv hand|convexify|both]
 
 Mesh: the tunnel block sample (a block with three square tunnels, genus 3, concave) at
 the smallest size reaching each target. Two convexifications (``--conv``, default both):
@@ -11,17 +11,22 @@ about 1.8% of the tet count, each with up to 24 contacts: many small cells), and
 
 Methods, each the median over the views (perspective eyes around the mesh and
 orthographic directions), per-view work only (graphs and cell centres are built once):
-  convex    exact MPVO on tets + imaginary cells (core.mpvo.mpvo_order)
-  plain     the same kernel on the tets only (no imaginary cells, no heuristic)
-  nc        MPVO-NC: tets only + Williams' depth heuristic (core.baselines.mpvo_nc_order)
-  centroid  numpy argsort of centroid depth (core.baselines.centroid_order)
+  native    exact MPVO on tets + imaginary cells, compiled kernel (core/native)
+  numpy     the same sort on the numpy path (the reference; TETRA_CONVEXIFY_KERNEL=numpy)
+  plain     the native kernel on the tets only (no imaginary cells, no heuristic)
+  nc        MPVO-NC: tets only + Williams' depth heuristic (core.baselines.mpvo_nc_order, numpy)
   vtk       vtkCellCenterDepthSort: InitTraversal + draining GetNextCells
-Ratios printed: vtk/convex (>= 1: the exact sort is at least as fast as VTK's
-approximate one), convex/nc and convex/plain (the convexification penalty).
+Ratios printed, all from the same run: vtk/native (>= 1: the exact sort is at least as
+fast as VTK's approximate one), numpy/native, native/plain (the convexification penalty
+on one kernel). Mc/s = million tets per second. The last columns put the native kernel
+against memory bandwidth: bytes it touches per view (streams and random accesses,
+counted from the graph's sizes) over a numpy copy's bandwidth measured at the start.
+Default: 10k to 1.3M tets with the hand-made boxes, about 3 minutes on 2 cores.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -30,6 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 from tetra_convexify.core.visibility.baselines import centroid_order, mpvo_nc_order
+from tetra_convexify.core import native
 from tetra_convexify.core.visibility.mpvo import mpvo_order
 from tetra_convexify.core.visibility.sortgraph import build_sort_graph
 from tetra_convexify.sample_scenes.gen_blocks import tunnel_keep  # noqa: E402
@@ -94,6 +100,41 @@ def views_for(mesh, n, seed=0):
     return out
 
 
+def copy_bandwidth(nbytes: int = 256 << 20, repeat: int = 5) -> float:
+    """Bytes per second of a large numpy copy (read + write counted)."""
+    a = np.ones(nbytes // 8)
+    b = np.empty_like(a)
+    best = min(_timed(lambda: np.copyto(b, a)) for _ in range(repeat))
+    return 2 * a.nbytes / best
+
+
+def _timed(f):
+    t = time.perf_counter()
+    f()
+    return time.perf_counter() - t
+
+
+def kernel_bytes(graph) -> int:
+    """Bytes tc_sort_view touches for one acyclic view: per interface the plane, src, dst,
+    its sign and one in-degree update; per half-edge (other, code) and a sign read; per
+    emitted edge an in-degree read-modify-write; per node calloc'd in-degree, scan, ptr
+    and the queue written and read."""
+    n, e = graph.n_nodes, graph.n_interfaces
+    return e * (32 + 8 + 1 + 8) + 2 * e * (8 + 1) + e * 8 + n * (4 + 4 + 8 + 8)
+
+
+def _with_kernel(name, f):
+    old = os.environ.get(native.ENV_KERNEL)
+    os.environ[native.ENV_KERNEL] = name
+    try:
+        return f()
+    finally:
+        if old is None:
+            os.environ.pop(native.ENV_KERNEL)
+        else:
+            os.environ[native.ENV_KERNEL] = old
+
+
 def bench_one(target: int, n_views: int, conv_kind: str):
     size = size_for("tunnel_block", target)
     if conv_kind == "convexify":
@@ -109,21 +150,22 @@ def bench_one(target: int, n_views: int, conv_kind: str):
     t0 = time.perf_counter()
     graph = build_sort_graph(mesh, conv)
     tets_graph = graph.tets_only
-    mesh.centroids  # cached for the centroid sort and the NC heuristic (VTK caches its centres too)
-    for g in (graph, tets_graph):  # build the per-graph kernel tables
-        mpvo_order(g, eye=mesh.bounds[1] * 3)
+    mesh.centroids  # cached for the NC heuristic (VTK caches its centres too)
+    for g in (graph, tets_graph):  # build the per-graph tables of both paths
+        for k in ("native", "numpy"):
+            _with_kernel(k, lambda: mpvo_order(g, eye=mesh.bounds[1] * 3))
     build = time.perf_counter() - t0
     vtk_run = vtk_sorter(mesh)
     views = views_for(mesh, n_views)
-    times = {k: [] for k in ("convex", "plain", "nc", "centroid", "vtk")}
+    times = {k: [] for k in ("native", "numpy", "plain", "nc", "vtk")}
     levels = []
     for v in views:  # interleave the methods so that load changes hit all alike
-        r = mpvo_order(graph, mesh=mesh, **v)
-        times["convex"].append(r.sort_seconds)
+        r = _with_kernel("native", lambda: mpvo_order(graph, mesh=mesh, **v))
+        times["native"].append(r.sort_seconds)
         levels.append(r.levels)
-        times["plain"].append(mpvo_order(tets_graph, mesh=mesh, **v).sort_seconds)
-        times["nc"].append(mpvo_nc_order(graph, mesh=mesh, **v).sort_seconds)
-        times["centroid"].append(centroid_order(mesh, **v).sort_seconds)
+        times["numpy"].append(_with_kernel("numpy", lambda: mpvo_order(graph, mesh=mesh, **v)).sort_seconds)
+        times["plain"].append(_with_kernel("native", lambda: mpvo_order(tets_graph, mesh=mesh, **v)).sort_seconds)
+        times["nc"].append(_with_kernel("numpy", lambda: mpvo_nc_order(graph, mesh=mesh, **v)).sort_seconds)
         if vtk_run is not None:
             times["vtk"].append(vtk_run(v))
     med = {k: float(np.median(t)) if t else float("nan") for k, t in times.items()}
@@ -134,24 +176,31 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="10k and 100k tets, 4 views")
     ap.add_argument("--sizes", type=int, nargs="*", default=None, help="target tet counts")
-    ap.add_argument("--views", type=int, default=None, help="views per size (default 8, quick 4)")
-    ap.add_argument("--conv", choices=("hand", "convexify", "both"), default="both",
+    ap.add_argument("--views", type=int, default=None, help="views per size (default 6, quick 4)")
+    ap.add_argument("--conv", choices=("hand", "convexify", "both"), default="hand",
                     help="imaginary cells: exact voxel boxes built by hand, core.convexify, or both")
     args = ap.parse_args(argv)
-    sizes = args.sizes or ([10_000, 100_000] if args.quick else [10_000, 30_000, 100_000, 300_000, 1_000_000])
-    n_views = args.views or (4 if args.quick else 8)
-    print(f"per-view sort, median of {n_views} views; Mc/s = million tets per second")
-    head = (f"{'conv':>9} {'tets':>9} {'imag':>6} {'lvls':>5} {'build s':>7} | {'convex':>14} {'plain':>14} {'nc':>14} "
-            f"{'centroid':>14} {'vtk':>14} | {'vtk/convex':>10} {'convex/nc':>9} {'convex/plain':>12}")
+    if native.kernel() != "native":
+        print(f"warning: native kernels unavailable ({native.status()['reason']}); 'native' runs numpy")
+    sizes = args.sizes or ([10_000, 100_000] if args.quick else [10_000, 30_000, 100_000, 500_000, 1_300_000])
+    n_views = args.views or (4 if args.quick else 6)
+    bw = copy_bandwidth()
+    print(f"per-view sort, median of {n_views} views; Mc/s = million tets per second; "
+          f"numpy copy bandwidth {bw / 1e9:.1f} GB/s (read + write)")
+    head = (f"{'conv':>9} {'tets':>9} {'imag':>6} {'lvls':>5} {'build s':>7} | {'native':>14} {'numpy':>14} "
+            f"{'plain':>14} {'nc':>14} {'vtk':>14} | {'vtk/native':>10} {'numpy/native':>12} {'native/plain':>12} "
+            f"| {'B/tet':>6} {'bw ms':>6} {'bw/native':>9}")
     print(head)
     print("-" * len(head))
     kinds = ("hand", "convexify") if args.conv == "both" else (args.conv,)
     for n, kind in ((n, kind) for n in sizes for kind in kinds):
         mesh, graph, build, med, lv = bench_one(n, n_views, kind)
-        cell = lambda k: f"{med[k] * 1e3:6.1f}ms {mesh.n_tets / med[k] / 1e6:5.2f}"  # noqa: E731
-        print(f"{kind:>9} {mesh.n_tets:9d} {graph.n_imaginary:6d} {lv:5d} {build:7.2f} | {cell('convex')} {cell('plain')} "
-              f"{cell('nc')} {cell('centroid')} {cell('vtk')} | {med['vtk'] / med['convex']:10.2f} "
-              f"{med['convex'] / med['nc']:9.2f} {med['convex'] / med['plain']:12.2f}", flush=True)
+        cell = lambda k: f"{med[k] * 1e3:6.1f}ms {mesh.n_tets / med[k] / 1e6:5.1f}"  # noqa: E731
+        nbytes = kernel_bytes(graph)
+        print(f"{kind:>9} {mesh.n_tets:9d} {graph.n_imaginary:6d} {lv:5d} {build:7.2f} | {cell('native')} "
+              f"{cell('numpy')} {cell('plain')} {cell('nc')} {cell('vtk')} | {med['vtk'] / med['native']:10.2f} "
+              f"{med['numpy'] / med['native']:12.2f} {med['native'] / med['plain']:12.2f} "
+              f"| {nbytes / mesh.n_tets:6.0f} {nbytes / bw * 1e3:6.2f} {nbytes / bw / med['native']:9.2f}", flush=True)
 
 
 if __name__ == "__main__":

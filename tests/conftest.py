@@ -13,3 +13,15 @@ def shared_data():
     if not SHARED_DATA.is_dir():
         pytest.skip(f"real meshes not found at {SHARED_DATA}")
     return SHARED_DATA
+
+
+@pytest.fixture(params=["numpy", "native"])
+def kernel(request, monkeypatch):
+    """Run the test once per kernel path (core/native's compiled one and the numpy
+    reference); the native run fails, not skips, when the library cannot load."""
+    from tetra_convexify.core import native
+
+    monkeypatch.setenv(native.ENV_KERNEL, request.param)
+    monkeypatch.delenv(native.ENV_LIB, raising=False)
+    assert native.kernel() == request.param, native.status()
+    return request.param

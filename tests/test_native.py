@@ -1,0 +1,197 @@
+"""core/native against the numpy reference: orders from both pass the ray checker on the
+samples and random views and have the same cyclic groups (SCCs are unique) and level
+counts; Tarjan gives the same partition as the numpy SCC on random graphs (and brute
+force); a library that fails its self-test, a missing one and a broken file fall back to
+numpy, and forcing native then fails with the reason."""
+import ctypes
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tetra_convexify.core import native
+from tetra_convexify.core.graph import condensation_order, strongly_connected_components
+from tetra_convexify.core.visibility.mpvo import mpvo_order, oriented_edges
+from tetra_convexify.core.visibility.order_check import check_order
+from tetra_convexify.core.visibility.sortgraph import build_sort_graph
+from tetra_convexify.sample_scenes.generators import make_sample, pinwheel_view
+
+from conftest import ROOT
+
+SMALL = {"gears": 2, "blunt_fin": 3, "cavity_sphere": 4, "tunnel_block": 1, "pinwheel_bars": 1,
+         "oring_seam": 3, "cube_grid": 3}
+_graphs = {}
+
+
+def sample_graph(name):
+    if name not in _graphs:
+        from tetra_convexify.core.convexify.cutting import convexify
+
+        mesh = make_sample(name, SMALL[name])
+        conv = None if mesh.is_convex() else convexify(mesh, candidates=5, seed=0)
+        _graphs[name] = mesh, build_sort_graph(mesh, conv)
+    return _graphs[name]
+
+
+def views(mesh, seed, n=2):
+    rng = np.random.default_rng(seed)
+    lo, hi = mesh.bounds
+    c, r = (lo + hi) / 2, np.linalg.norm(hi - lo)
+    out = [{"direction": np.array([0.0, 0.0, 1.0])}]  # along the gear axes: a cycle
+    for _ in range(n):
+        d = rng.normal(size=3)
+        out += [{"eye": c + d / np.linalg.norm(d) * r * rng.uniform(0.8, 3)}, {"direction": rng.normal(size=3)}]
+    return out
+
+
+@pytest.fixture
+def reset_native():
+    native.reset()
+    yield
+    native.reset()
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "gears" else n for n in sorted(SMALL)])
+def test_orders_of_both_kernels_pass_the_checker_with_the_same_groups(name, monkeypatch):
+    mesh, g = sample_graph(name)
+    vs = views(mesh, seed=len(name))
+    if name == "pinwheel_bars":
+        vs.append({"eye": pinwheel_view()[0]})
+    for view in vs:
+        got = {}
+        for k in ("numpy", "native"):
+            monkeypatch.setenv(native.ENV_KERNEL, k)
+            res = mpvo_order(g, mesh=mesh, **view)
+            assert res.kernel == k
+            assert np.array_equal(np.sort(res.order), np.arange(mesh.n_tets))
+            pos = np.empty(mesh.n_tets, int)
+            pos[res.order] = np.arange(mesh.n_tets)
+            gid = np.full(mesh.n_tets, -1)
+            for i, (lo, hi) in enumerate(res.group_spans):  # spans really hold the groups
+                assert np.array_equal(np.sort(res.order[lo:hi]), np.sort(res.groups[i]))
+                gid[res.groups[i]] = i
+            behind, front = oriented_edges(g, **view)
+            tt = (behind < mesh.n_tets) & (front < mesh.n_tets)
+            b, f = behind[tt], front[tt]
+            free = (gid[b] < 0) | (gid[b] != gid[f])
+            assert np.all(pos[b][free] < pos[f][free]), (k, view)
+            chk = check_order(mesh, res.order, groups=res.groups, resolution=32, **view)
+            assert chk.violations == 0, (k, name, view, chk.examples)
+            got[k] = (res.levels, sorted(tuple(sorted(x.tolist())) for x in res.groups))
+        assert got["native"] == got["numpy"], (name, view)
+
+
+def brute_scc(n, src, dst):
+    reach = np.eye(n, dtype=bool)
+    reach[src, dst] = True
+    for _ in range(int(np.ceil(np.log2(max(n, 2)))) + 1):
+        reach = reach | (reach.astype(np.int64) @ reach.astype(np.int64) > 0)
+    return reach & reach.T
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_native_scc_matches_numpy_and_brute_force(seed, monkeypatch):
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(1, 90))
+    e = int(rng.integers(0, 4 * n))
+    src, dst = rng.integers(0, n, e), rng.integers(0, n, e)  # self-loops and multi-edges too
+    out = {}
+    for k in ("numpy", "native"):
+        monkeypatch.setenv(native.ENV_KERNEL, k)
+        labels, c = strongly_connected_components(n, src, dst)
+        assert c == len(np.unique(labels)) and labels.min() == 0 and labels.max() == c - 1
+        assert np.array_equal(labels[:, None] == labels[None, :], brute_scc(n, src, dst))
+        lab2, levels = condensation_order(n, src, dst)
+        rank = np.empty(c, int)
+        rank[np.concatenate(levels)] = np.arange(c)
+        between = lab2[src] != lab2[dst]
+        assert np.all(rank[lab2[src][between]] < rank[lab2[dst][between]])
+        out[k] = (labels, [len(x) for x in levels])
+    a, b = out["numpy"][0], out["native"][0]
+    assert np.array_equal(a[:, None] == a[None, :], b[:, None] == b[None, :])
+    assert out["numpy"][1] == out["native"][1]  # the same Kahn levels of the condensation
+
+
+@pytest.mark.parametrize("n", [200_000])
+def test_native_scc_on_a_long_cycle_and_a_long_chain(n, monkeypatch):
+    # deep recursion in a recursive Tarjan: the iterative one must handle it (the numpy
+    # colouring needs one round per node here, so only the native path runs this size)
+    monkeypatch.setenv(native.ENV_KERNEL, "native")
+    ring = np.arange(n)
+    labels, c = strongly_connected_components(n, ring, (ring + 1) % n)
+    assert c == 1
+    labels, c = strongly_connected_components(n, ring[:-1], ring[1:])
+    assert c == n and np.all(np.diff(labels[np.argsort(labels)]) == 1)
+
+
+_CDLL = ctypes.CDLL
+
+
+class _WrongScc:
+    """The real library, but tc_scc puts every node into its own component."""
+
+    def __init__(self, path):
+        self._lib = _CDLL(path)
+        native._bind(self._lib)
+
+        def wrong(n, ptr, adj, labels, level):
+            k = self._lib.tc_scc(n, ptr, adj, labels, level)
+            labels[:] = np.arange(n)
+            return k
+        wrong.restype, wrong.argtypes = None, None
+        self.tc_scc = wrong
+
+    def __getattr__(self, name):
+        return getattr(self._lib, name)
+
+
+def test_self_test_failure_missing_and_broken_library_fall_back(reset_native, monkeypatch, tmp_path):
+    monkeypatch.delenv(native.ENV_KERNEL, raising=False)
+    assert native.kernel() == "native", native.status()  # the real library passes
+    path = native.status()["library"]
+    native.reset()
+    monkeypatch.setattr(native.ctypes, "CDLL", _WrongScc)
+    assert native.kernel() == "numpy"
+    assert "scc self-test" in native.status()["reason"]
+    monkeypatch.undo()
+    for bad in (tmp_path / "missing.so", tmp_path / "garbage.so"):
+        if bad.name == "garbage.so":
+            bad.write_bytes(b"not a library")
+        native.reset()
+        monkeypatch.setenv(native.ENV_LIB, str(bad))
+        assert native.kernel() == "numpy" and str(bad) in native.status()["reason"]
+        assert native.label().startswith("Kernels: numpy")
+        monkeypatch.setenv(native.ENV_KERNEL, "native")
+        with pytest.raises(native.NativeUnavailable, match="cannot run"):
+            native.kernel()
+        assert "cannot run" in native.label()  # the panel line never raises
+        monkeypatch.delenv(native.ENV_KERNEL)
+    # the sort still works (numpy) with the library gone
+    native.reset()
+    mesh, g = sample_graph("tunnel_block")
+    res = mpvo_order(g, mesh=mesh, direction=[0.2, 0.5, 1.0])
+    assert res.kernel == "numpy"
+    monkeypatch.setenv(native.ENV_LIB, path)
+    native.reset()
+    assert mpvo_order(g, mesh=mesh, direction=[0.2, 0.5, 1.0]).kernel == "native"
+
+
+def test_cli_json_says_which_kernel_ran(tmp_path):
+    from tetra_convexify.core.mesh.writers import write_mesh
+
+    path = tmp_path / "block.off"
+    write_mesh(make_sample("tunnel_block", 1), path)
+    for forced in ("numpy", "native"):
+        env = {**os.environ, native.ENV_KERNEL: forced}
+        for args in (["info", path], ["sort", path, "--direction", "0", "0", "1", "--candidates", "2"]):
+            r = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", *map(str, args)], env=env,
+                               capture_output=True, text=True, cwd=ROOT, timeout=600)
+            assert r.returncode == 0, r.stderr
+            assert json.loads(r.stdout)["kernel"] == forced
+    env = {**os.environ, native.ENV_KERNEL: "native", native.ENV_LIB: str(tmp_path / "none.so")}
+    r = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "info", str(path)], env=env,
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert r.returncode == 2 and r.stderr.startswith("error: ") and "none.so" in r.stderr
