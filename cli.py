@@ -53,7 +53,14 @@ def cmd_info(args):
         "fields": {k: list(mesh.field_range(k)) for k in mesh.point_data},
         "dropped": mesh.dropped,
         "reoriented": mesh.reoriented,
+        "native": _native_status(),
     }
+
+
+def _native_status():
+    from .core import native
+
+    return native.status()
 
 
 def _view_args(sub):
@@ -306,6 +313,8 @@ _EXTRA_PARSERS = []
 def main(argv=None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
+    from .core import native
+
     try:
         with warnings.catch_warnings(record=True) as numeric:
             warnings.simplefilter("always", RuntimeWarning)
@@ -315,8 +324,10 @@ def main(argv=None) -> int:
                 args = parser.parse_args(argv)
                 check_args(args)  # every argument and output before any work
             result = COMMANDS[args.command](args)
+            if isinstance(result, dict):
+                result.setdefault("kernel", native.kernel())  # which path the hot kernels took
             text = None if result is None or isinstance(result, int) else json.dumps(result, indent=1, allow_nan=False)
-    except (MeshError, UsageError) as e:
+    except (MeshError, UsageError, native.NativeUnavailable) as e:
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return 2
     except OSError as e:  # an output that cannot be written: the user's to fix

@@ -25,3 +25,15 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if BLENDER_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.blender)
+
+
+@pytest.fixture(params=["numpy", "native"])
+def kernel(request, monkeypatch):
+    """Run the test once per kernel path (core/native's compiled one and the numpy
+    reference); the native run fails, not skips, when the library cannot load."""
+    from tetra_convexify.core import native
+
+    monkeypatch.setenv(native.ENV_KERNEL, request.param)
+    monkeypatch.delenv(native.ENV_LIB, raising=False)
+    assert native.kernel() == request.param, native.status()
+    return request.param
