@@ -337,7 +337,7 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
     ptr, he = _native_tables(graph)
     seq, spans, n_levels, _ = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, h)
-    res = _finish(graph, mesh, seq, [seq[a:b] for a, b in spans], t0, method, n_levels)
+    res = finish_order(graph, mesh, seq, [seq[a:b] for a, b in spans], t0, method, n_levels)
     res.kernel = "native"
     return res
 
