@@ -298,20 +298,29 @@ def _finish(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float, met
             assert hi - lo == len(tets), "a cyclic group must be contiguous in the order"
             groups.append(order[lo:hi].copy())
             spans.append((lo, hi))
+        by = sorted(range(len(spans)), key=spans.__getitem__)  # spans ascending, as renderers walk them
+        groups, spans = [groups[i] for i in by], [spans[i] for i in by]
     seconds = time.perf_counter() - t0
     ids = mesh.cell_ids[order] if mesh is not None else order.copy()
     return SortResult(order, ids, groups, np.array(spans, dtype=np.int64).reshape(-1, 2), seconds,
                       method, levels, graph.n_imaginary)
 
 
-def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: str = "convex") -> SortResult:
+def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: str = "convex",
+               resolve: bool = True) -> SortResult:
     """Exact back-to-front order of the tets of ``graph`` for a perspective ``eye`` or an
     orthographic ``direction`` (from the viewer into the scene). ``mesh`` (optional)
-    supplies cell ids; without it tet_ids equal the internal indices."""
+    supplies cell ids; without it tet_ids equal the internal indices. ``resolve``: order
+    the cyclic groups that hold imaginary cells by their faces (group_resolve.py); False
+    leaves every strongly connected group as MPVO meets it."""
     t0 = time.perf_counter()
     s = orient(graph, eye, direction)
     levels, _, node_groups, _ = _toposort(graph, s)
     seq = np.concatenate(levels) if levels else np.zeros(0, np.int32)
+    if resolve and node_groups:  # groups closed by imaginary cells: order them by their faces
+        from .group_resolve import resolve_groups
+
+        seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
     return _finish(graph, mesh, seq, node_groups, t0, method, len(levels))
 
 

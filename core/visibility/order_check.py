@@ -5,8 +5,11 @@ pixels. Each ray is intersected exactly with the tets: candidate ray/tet pairs c
 from each tet's projected bounding box; the exact segment is the intersection of the
 ray with the four face half-spaces. Along each ray the hit segments are sorted by
 depth, and every pair of consecutive cells is checked: back to front, the farther cell
-must come first in the order. Pairs inside one cyclic group are exempt (renderers sort
-a group's fragments per pixel).
+must come first in the order. Pairs inside a cyclic group are checked too: only tets that
+genuinely cycle along the rays are exempt (renderers sort a group's fragments per pixel),
+i.e. pairs of one group whose tets lie on one cycle of the rays' own relation (farther
+cell -> nearer cell over all sampled rays). A group that holds tets with an order along
+the rays, drawn out of it, shows up as violations.
 """
 from __future__ import annotations
 
@@ -25,7 +28,8 @@ class CheckResult:
     pairs: int         # consecutive cell pairs along rays that were checked
     violations: int    # pairs the order draws front before back
     ambiguous: int     # consecutive segments overlapping by more than the tolerance
-    group_pairs: int   # pairs inside one cyclic group (exempt)
+    group_pairs: int   # pairs inside one cyclic group (checked unless cyclic along the rays)
+    cyclic_pairs: int = 0  # pairs of a group whose tets cycle along the rays (exempt)
     examples: list = field(default_factory=list)
 
     @property
@@ -119,8 +123,8 @@ def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int 
     back to front, a permutation of all tets) draws in the wrong order.
 
     resolution: rays per side of each camera image (perspective views from inside the
-    mesh's bounds use six cube-map faces). groups: cyclic groups whose internal pairs
-    are exempt. tol: relative to the bounding-box diagonal, for touching segments."""
+    mesh's bounds use six cube-map faces). groups: cyclic groups; their internal pairs
+    are exempt where their tets cycle along the sampled rays. tol: relative to the bounding-box diagonal, for touching segments."""
     from ..camera import view_vector
 
     kind, v = view_vector(eye, direction)
@@ -199,7 +203,15 @@ def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int 
     near_, far_ = np.flatnonzero(same), np.flatnonzero(same) + 1
     overlap = t_out[near_] > t_in[far_] + eps
     grouped = (gid[tet[near_]] >= 0) & (gid[tet[near_]] == gid[tet[far_]])
-    counted = ~overlap & ~grouped
+    # the rays' own relation (farther -> nearer); its cycles are the only exemption
+    exempt = np.zeros(len(near_), bool)
+    if grouped.any():
+        from ..graph import strongly_connected_components
+
+        lab, k = strongly_connected_components(m, tet[far_][~overlap], tet[near_][~overlap])
+        cyc = np.bincount(lab, minlength=k)[lab] > 1
+        exempt = grouped & (lab[tet[near_]] == lab[tet[far_]]) & cyc[tet[near_]]
+    counted = ~overlap & ~exempt
     wrong = counted & (pos[tet[far_]] > pos[tet[near_]])
     examples = []
     for i in np.flatnonzero(wrong)[:max_examples]:
@@ -209,4 +221,5 @@ def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int 
                          "near_depth": float(t_in[a]), "far_depth": float(t_in[b])})
     return CheckResult(rays=ray_base, rays_hit=int(len(np.unique(ray))), hits=int(len(ray)),
                        pairs=int(counted.sum()), violations=int(wrong.sum()), ambiguous=int(overlap.sum()),
-                       group_pairs=int(grouped.sum()), examples=examples)
+                       group_pairs=int((grouped & ~overlap).sum()), cyclic_pairs=int((exempt & ~overlap).sum()),
+                       examples=examples)

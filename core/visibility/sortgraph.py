@@ -183,7 +183,11 @@ def build_sort_graph(mesh: TetMesh, conv=None, seams: bool = True, seam_tol: flo
     dst = np.concatenate([q[1] for q in parts])
     plane = np.concatenate([q[2] for q in parts])
     kind = np.concatenate([np.full(len(q[0]), q[3], dtype=np.int8) for q in parts])
-    return SortGraph(m, a, src, dst, plane, kind)
+    graph = SortGraph(m, a, src, dst, plane, kind)
+    if conv is not None and hasattr(conv, "face_loops"):
+        # the faces group_resolve orders cyclic groups by, built there on first use
+        graph.__dict__["_face_geometry_source"] = (mesh, conv)
+    return graph
 
 
 def with_extra_interfaces(graph: SortGraph, src, dst, plane) -> SortGraph:
