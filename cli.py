@@ -179,6 +179,7 @@ def cmd_render(args):
     t0 = time.perf_counter()
     order = spans = None
     sort_ms = None
+    peel = {"groups": 0, "layers": 0, "max_group_layers": 0, "truncated_groups": 0}  # CPU: groups sorted per pixel
     if args.method != "exact":
         from .core.visibility.sort import sort_view
         from .core.visibility.sortgraph import build_sort_graph
@@ -201,8 +202,14 @@ def cmd_render(args):
         from .gpu_draw.offscreen import render_offscreen
 
         # over the whole data range: the GPU clamps s_f and s_b separately (see volume_source)
+        from .gpu_draw.renderer import VolumeRenderer
+
         table = table_for(tf.extended(*mesh.field_range(field)), default_ref_length(mesh.points, mesh.tets), density)
-        rgba = render_offscreen(mesh, camera, table, order, spans, light=light, field=field)
+        renderer = VolumeRenderer()
+        renderer.set_mesh(mesh, field)
+        renderer.set_tables(table)
+        rgba = render_offscreen(mesh, camera, table, order, spans, light=light, field=field, renderer=renderer)
+        peel = renderer.last_peel
     else:
         from .core.cpu_render.compositor import render_image
 
@@ -218,7 +225,10 @@ def cmd_render(args):
     return {"file": str(args.mesh), "out": str(args.out), "method": args.method, "engine": args.engine,
             "size": list(args.size), "field": field, "tets": mesh.n_tets, "sort_ms": sort_ms,
             "render_seconds": render_s, "total_seconds": time.perf_counter() - t0,
-            "coverage": float((rgba[..., 3] > 1.0 / 255).mean())}
+            "coverage": float((rgba[..., 3] > 1.0 / 255).mean()),
+            "cyclic_groups": 0 if spans is None else len(spans),
+            "group_tets": 0 if spans is None else int(sum(b - a for a, b in spans)),
+            "peel_layers": peel["layers"], "peel_truncated_groups": peel["truncated_groups"]}
 
 
 def cmd_batch(args):

@@ -76,6 +76,7 @@ def draw_entry(entry, view, proj, perspective, model, depth_test="LESS_EQUAL", o
             on_moving()
     r.draw(view, proj, order, spans, model_matrix=model,
            light=src.light, eye_or_direction=None, depth_test=depth_test)
+    src.last_peel = dict(r.last_peel)
 
 
 def report_error(name: str, src, exc: BaseException) -> None:

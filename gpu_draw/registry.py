@@ -45,6 +45,7 @@ class VolumeSource:
     real_mask: np.ndarray | None = None
     max_tets_navigating: int = 0
     error: str = ""  # set by the handler when drawing failed
+    last_peel: dict = dc_field(default_factory=dict)  # the last frame's renderer.last_peel
 
 
 @dataclass(eq=False)

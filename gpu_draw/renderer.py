@@ -12,10 +12,12 @@ Transfer-function changes replace the three table textures; lighting is uniforms
 Cyclic groups (``group_spans``, positions in ``order``) are drawn exactly by depth peeling
 restricted to the group's tets: each pass finds, per pixel, the farthest group fragment in
 front of the previous layer (R32F target, depth test GREATER), then composites exactly that
-fragment: two draws of the group's tets per layer. ``max_layers`` bounds the passes
-(default: the group size, always enough since a ray meets each convex tet at most once, capped
-at MAX_PEEL_LAYERS so a huge group cannot stall the viewport; any bound is exact as long as no
-pixel ray crosses more of the group's tets).
+fragment: two draws of the group's tets per layer. By default a group is peeled until a
+layer finds no fragment (the layer target is read back after layers 1, 2, 4, 8, ...; the group
+size bounds it, since a ray meets each convex tet at most once). An explicit ``max_layers``
+caps the passes per group; a group that still had fragments at the cap is counted in
+``last_peel["truncated_groups"]`` (reported by the panel and the CLI), never dropped silently.
+Spans are drawn in order of their position in the sort, whatever order they come in.
 """
 from __future__ import annotations
 
@@ -32,9 +34,6 @@ from .shaders import get_shader, params_block
 # "weight" fixes it (a number in [0, 1]; None: pre-integrated).
 DEFAULT_LIGHT = dict(ambient=1.0, diffuse=0.0, specular=0.0, exponent=32.0, weight=None,
                      headlight=True, direction=(0.0, 0.0, 1.0))
-
-
-MAX_PEEL_LAYERS = 256  # default cap on depth-peeling passes per cyclic group
 
 
 def light_params(light) -> dict:
@@ -86,6 +85,7 @@ class VolumeRenderer:
         self.n_real = 0
         self.table_info = None
         self.last_timings = {}
+        self.last_peel = dict(groups=0, layers=0, max_group_layers=0, truncated_groups=0)
 
     # ---- data ---------------------------------------------------------------
     def set_mesh(self, mesh, field_name: str | None = None, *, values=None, gradients=None,
@@ -186,6 +186,9 @@ class VolumeRenderer:
         spans = np.zeros((0, 2), np.int64) if group_spans is None else np.asarray(group_spans, np.int64).reshape(-1, 2)
         if len(spans) and (spans.min() < 0 or spans.max() > len(order) or np.any(spans[:, 1] < spans[:, 0])):
             raise ValueError(f"group_spans must be [start, end) positions in order (length {len(order)})")
+        spans = spans[np.argsort(spans[:, 0], kind="stable")]  # drawn walking the order
+        if np.any(spans[1:, 0] < spans[:-1, 1]):
+            raise ValueError("group_spans overlap: each position in order belongs to one group at most")
         m = self.mesh.n_tets
         if len(order) == 0 or (self.all_real and order.min() >= 0 and order.max() < m):
             keep = None  # the common case (no imaginary cells): nothing to filter
@@ -289,11 +292,16 @@ class VolumeRenderer:
             gpu.state.blend_set("ALPHA_PREMULT")
             ubo0 = bind(0, g["dummy_depth"])
             start = 0
+            peel = dict(groups=len(spans), layers=0, max_group_layers=0, truncated_groups=0)
             for a, b in spans:  # a few groups: loop over groups, not cells
                 draw_slots(start, a)
-                self._draw_group_peeled(a, b, bind, draw_slots, depth_test, max_layers)
+                layers, truncated = self._draw_group_peeled(a, b, bind, draw_slots, depth_test, max_layers)
+                peel["layers"] += layers
+                peel["max_group_layers"] = max(peel["max_group_layers"], layers)
+                peel["truncated_groups"] += int(truncated)
                 ubo0 = bind(0, g["dummy_depth"])
                 start = b
+            self.last_peel = peel
             draw_slots(start, len(order))
             del ubo0
             t3 = time.perf_counter()
@@ -306,7 +314,8 @@ class VolumeRenderer:
             gpu.state.depth_mask_set(saved_mask)
 
     def _draw_group_peeled(self, a, b, bind, draw_slots, depth_test, max_layers):
-        """Composite slots [a, b) back to front per pixel by depth peeling."""
+        """Composite slots [a, b) back to front per pixel by depth peeling until a layer is
+        empty (or ``max_layers``). Returns (layers drawn, whether fragments were left)."""
         import gpu
         from . import textures as T
 
@@ -322,19 +331,35 @@ class VolumeRenderer:
                 for t in self._gpu["peel_tex"]
             ]
         tex, fbs = self._gpu["peel_tex"], self._gpu["peel_fb"]
-        n_layers = min(MAX_PEEL_LAYERS if max_layers is None else int(max_layers), b - a)
+        cap = b - a if max_layers is None else min(int(max_layers), b - a)
         prev, cur = 0, 1
         with fbs[prev].bind():
             fbs[prev].clear(color=(1.0, 1.0, 1.0, 1.0))
-        for _ in range(n_layers):
-            with fbs[cur].bind():
-                fbs[cur].clear(color=(0.0, 0.0, 0.0, 0.0), depth=0.0)
+
+        def peel(src, dst):  # the farthest fragment in front of layer src, into dst
+            with fbs[dst].bind():
+                fbs[dst].clear(color=(0.0, 0.0, 0.0, 0.0), depth=0.0)
                 gpu.state.viewport_set(x, y, w, h)
                 gpu.state.blend_set("NONE")
                 gpu.state.depth_test_set("GREATER")
                 gpu.state.depth_mask_set(True)
-                ubo = bind(1, tex[prev])
+                ubo = bind(1, tex[src])
                 draw_slots(a, b)
+                del ubo
+
+        layer, check = 0, 1
+        while True:
+            if layer == check:  # was the last layer empty? (read back after 1, 2, 4, ... layers)
+                if not _any_fragment(tex[prev], x, y, w, h):
+                    return layer, False
+                check *= 2
+            if layer == cap:
+                if cap == b - a:  # no ray meets more of the group's tets
+                    return layer, False
+                peel(prev, cur)  # one more peel, not composited: was anything left?
+                return layer, _any_fragment(tex[cur], x, y, w, h)
+            layer += 1
+            peel(prev, cur)
             gpu.state.depth_mask_set(False)
             gpu.state.depth_test_set(depth_test)
             gpu.state.blend_set("ALPHA_PREMULT")
@@ -342,3 +367,12 @@ class VolumeRenderer:
             draw_slots(a, b)
             del ubo
             prev, cur = cur, prev
+
+
+def _any_fragment(tex, x, y, w, h) -> bool:
+    """Whether a peel target (R32F, cleared to 0, fragment depths > 0) holds a fragment in
+    the viewport rectangle."""
+    buf = tex.read()
+    a = np.array(buf.to_list() if not hasattr(buf, "__array_interface__") else buf, dtype=np.float32)
+    a = a.reshape(tex.height, tex.width, -1)[y:y + h, x:x + w, 0]
+    return bool((a > 0).any())

@@ -9,6 +9,16 @@ from . import storage
 _tetra = storage.active_tetra
 
 
+def _last_peel(ob) -> dict:
+    """The viewport's last depth-peeling figures for ``ob`` (empty without a drawn volume)."""
+    try:
+        from ..gpu_draw import registry
+    except ImportError:
+        return {}
+    src = registry.get_source(ob.name)
+    return dict(getattr(src, "last_peel", {}) or {}) if src is not None else {}
+
+
 class TetraPanel:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
@@ -68,6 +78,12 @@ class VIEW3D_PT_tetra_convexify(TetraSubPanel, bpy.types.Panel):
             info = last_sort_info(ob)
             if info:
                 box.label(text=f"Last sort: {info['sort_ms']:.1f} ms, cyclic groups: {info['cyclic_groups']}")
+            peel = _last_peel(ob)
+            if peel.get("groups"):
+                box.label(text=f"Depth peeling: {peel['layers']} layers, at most {peel['max_group_layers']} per group")
+                if peel.get("truncated_groups"):
+                    box.label(text=f"{peel['truncated_groups']} group(s) cut off at the layer limit: not exact",
+                              icon="ERROR")
             row = layout.row(align=True)
             row.operator("tetra.show_cells", icon="HIDE_OFF")
             row.operator("tetra.hide_cells", icon="HIDE_ON", text="")

@@ -590,6 +590,15 @@ def samples(tmp_path_factory):
             wrong = nc.order[::-1].copy()
             cases["wrong_order"] = (wrong, table)
             jobs.append(dict(base, name=name + "_wrong", order=wrong, spans=None))
+    # several cyclic groups in one view: four pinwheel_bars copies seen along their axes
+    mesh, field, tf, cam, light = four_pinwheels()
+    res = four_pinwheels_sort(mesh, cam)
+    cases["four_pinwheels"] = (mesh, field, tf, cam, light, res)
+    base = dict(points=mesh.points, tets=mesh.tets, values=mesh.point_data[field], gradients=None,
+                real_mask=None, table=_SAMPLE_TABLE["four"], camera=cam, light=light, order=res.order)
+    jobs.append(dict(base, name="four_pinwheels", spans=res.group_spans))
+    jobs.append(dict(base, name="four_pinwheels_spans_reversed", spans=res.group_spans[::-1].copy()))
+    jobs.append(dict(base, name="four_pinwheels_one_layer", spans=res.group_spans, max_layers=1))
     d = tmp_path_factory.mktemp("samples")
     with open(d / "jobs.pkl", "wb") as f:
         pickle.dump(jobs, f)
@@ -600,6 +609,93 @@ def samples(tmp_path_factory):
     if proc.returncode != 0:
         raise AssertionError(f"GPU subprocess failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
     return cases, dict(np.load(d / "out.npz"))
+
+
+# the bars are thin at this scale: denser, so that a wrong order shows
+FOUR_TF = TransferFunction([[0.0, 0.1, 0.3, 1.0, 40.0], [0.5, 0.3, 1.0, 0.3, 150.0], [1.0, 1.0, 0.3, 0.1, 80.0]],
+                           range=(0.0, 1.0))
+
+
+def four_pinwheels():
+    """Four pinwheel_bars copies shifted by (0,0,0), (0,0,3), (12,0,0), (12,0,3), scaled
+    like sample_setup, and a camera looking down their axes from (6, 0.3, 26.575) at
+    (6, 0.3, 1.575), up +Y: every copy is a genuine visibility cycle of three tets."""
+    from tetra_convexify.core.camera import Camera
+    from tetra_convexify.core.optics.lighting import Light
+    from tetra_convexify.sample_scenes.generators import make_sample
+
+    bar = make_sample("pinwheel_bars")
+    shifts = np.array([(0, 0, 0), (0, 0, 3), (12, 0, 0), (12, 0, 3)], float)
+    pts = np.concatenate([bar.points + s for s in shifts])
+    tets = np.concatenate([bar.tets + i * bar.n_points for i in range(len(shifts))])
+    f = np.tile(bar.point_data["along"], len(shifts))
+    lo, hi = f.min(), f.max()
+    c = 0.5 * (pts.min(0) + pts.max(0))
+    diag = float(np.linalg.norm(pts.max(0) - pts.min(0)))
+    mesh = TetMesh((pts - c) / diag, tets, point_data={"along": (f - lo) / (hi - lo)})
+    cam = Camera(eye=(np.array([6, 0.3, 26.575]) - c) / diag, target=(np.array([6, 0.3, 1.575]) - c) / diag,
+                 up=(0, 1, 0), width=128, height=64)
+    if "four" not in _SAMPLE_TABLE:
+        _SAMPLE_TABLE["four"] = preintegrate(FOUR_TF, resolution=(128, 64), ref_length=0.05)
+    return mesh, "along", FOUR_TF, cam, Light.preset("diffuse")
+
+
+def four_pinwheels_sort(mesh, cam):
+    from tetra_convexify.core.convexify.cutting import convexify
+    from tetra_convexify.core.visibility.sort import sort_view
+    from tetra_convexify.core.visibility.sortgraph import build_sort_graph
+
+    graph = build_sort_graph(mesh, convexify(mesh, candidates=20, seed=0))
+    return sort_view("convex", mesh, graph, eye=cam.eye)
+
+
+def test_several_groups_in_one_view_match_cpu(samples):
+    """The GPU walks the group spans by position (in whatever order they are passed) and
+    peels each group to its last layer: it matches the exact CPU reference and the CPU
+    compositor given the same order and spans."""
+    from tetra_convexify.core.cpu_render.compositor import render_order
+    from tetra_convexify.core.cpu_render.reference_render import render_exact
+
+    cases, img = samples
+    mesh, field, tf, cam, light, res = cases["four_pinwheels"]
+    assert len(res.group_spans) >= 2, "the view must hold several cyclic groups"
+    assert np.all(np.diff(res.group_spans[:, 0]) > 0), "the sort returns spans ascending"
+    ref = render_exact(mesh, cam, tf, light, field=field)
+    cpu = render_order(mesh, cam, tf, res.order, res.group_spans[::-1], light, field=field)
+    assert ref[..., 3].max() > 0.3
+    mean, p99, mx = _error_stats(cpu, ref)  # the CPU compositor, spans in any order
+    assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
+    no_groups = render_order(mesh, cam, tf, res.order, None, light, field=field)
+    assert np.abs(no_groups - ref).max() > 8 / 255  # the groups' order matters in this view
+    for name in ("four_pinwheels", "four_pinwheels_spans_reversed"):
+        for truth in (ref, cpu):
+            mean, p99, mx = _error_stats(img[name], truth)
+            assert mean < MEAN_BOUND and p99 < P99_BOUND and mx < 6 / 255, (name, mean * 255, p99 * 255, mx * 255)
+        groups, layers, most, cut = img[name + "__peel"]
+        assert groups == len(res.group_spans) and cut == 0 and most >= 2
+
+
+def test_peeling_cap_is_reported(samples):
+    """A layer cap below what the groups need is reported as truncation, not hidden."""
+    from tetra_convexify.core.cpu_render.fragments import iter_fragments
+
+    cases, img = samples
+    mesh, field, _, cam, _, res = cases["four_pinwheels"]
+    # the groups some pixel ray crosses more than once (CPU fragments, per group)
+    gid = np.full(mesh.n_tets, -1)
+    for g, (a, b) in enumerate(res.group_spans):
+        gid[res.order[a:b]] = g
+    most_per_group = np.zeros(len(res.group_spans), int)
+    for _, _, fr in iter_fragments(mesh, cam, field, False):
+        g = gid[fr.tet]
+        for k in range(len(most_per_group)):  # four groups
+            if np.any(g == k):
+                most_per_group[k] = max(most_per_group[k], np.bincount(fr.pixel[g == k]).max())
+    groups, layers, most, cut = img["four_pinwheels_one_layer__peel"]
+    assert groups == len(res.group_spans) and most == 1
+    assert cut == np.sum(most_per_group > 1) >= 1, (cut, most_per_group)
+    assert img["four_pinwheels__peel"][2] >= most_per_group.max()  # uncapped: peeled at least that deep
+    assert np.abs(img["four_pinwheels_one_layer"] - img["four_pinwheels"]).max() > 4 / 255
 
 
 @pytest.mark.parametrize("name", [c[0] for c in SAMPLE_CASES])

@@ -5,7 +5,8 @@ usage: python render_jobs.py JOBS.pkl OUT.npz
 Each job is a dict: points, tets, values, gradients (or None), real_mask, table (a
 PreintegrationTable or a dict tex0, tex1, tex2, lo, hi, ref_length), order, spans, light,
 max_layers, and either view, proj, width, height, model (explicit matrices) or camera (a
-core.camera.Camera, rendered through offscreen.render_offscreen).
+core.camera.Camera, rendered through offscreen.render_offscreen). Besides each image NAME,
+NAME__seconds and NAME__peel (groups, layers, most layers of a group, groups cut off) are saved.
 Exit code 3 with a line "GPU_UNAVAILABLE: reason" when no GPU context can be made.
 """
 import pickle
@@ -51,6 +52,9 @@ def main(jobs_path, out_path):
                                   job.get("spans"), light=job.get("light"), model_matrix=job.get("model"),
                                   max_layers=job.get("max_layers"))
         out[job["name"]] = img
+        peel = r.last_peel
+        out[job["name"] + "__peel"] = np.array([peel["groups"], peel["layers"], peel["max_group_layers"],
+                                                peel["truncated_groups"]])
         out[job["name"] + "__seconds"] = np.array(time.perf_counter() - t)
     np.savez(out_path, **out)
     print("OK", len(jobs))
