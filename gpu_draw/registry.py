@@ -7,7 +7,7 @@ the object, or the source's ``version`` changed, and draws it with a per-object
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field as dc_field
 from typing import Any, Callable
 
 import numpy as np
@@ -44,6 +44,7 @@ class VolumeSource:
     real_mask: np.ndarray | None = None
     max_tets_navigating: int = 0
     error: str = ""  # set by the handler when drawing failed
+    last_peel: dict = dc_field(default_factory=dict)  # the last frame's renderer.last_peel
 
 
 @dataclass(eq=False)

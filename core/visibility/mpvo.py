@@ -300,23 +300,42 @@ def finish_order(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float
             assert hi - lo == len(tets), "a cyclic group must be contiguous in the order"
             groups.append(order[lo:hi].copy())
             spans.append((lo, hi))
+        by = sorted(range(len(spans)), key=spans.__getitem__)  # spans ascending, as renderers walk them
+        groups, spans = [groups[i] for i in by], [spans[i] for i in by]
     seconds = time.perf_counter() - t0
     ids = mesh.cell_ids[order] if mesh is not None else order.copy()
     return SortResult(order, ids, groups, np.array(spans, dtype=np.int64).reshape(-1, 2), seconds,
                       method, levels, graph.n_imaginary)
 
 
-def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: str = "convex") -> SortResult:
+def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: str = "convex",
+               resolve: bool = True) -> SortResult:
     """Exact back-to-front order of the tets of ``graph`` for a perspective ``eye`` or an
     orthographic ``direction`` (from the viewer into the scene). ``mesh`` (optional)
-    supplies cell ids; without it tet_ids equal the internal indices."""
+    supplies cell ids; without it tet_ids equal the internal indices. ``resolve``: order
+    the cyclic groups that hold imaginary cells by their faces (group_resolve.py); False
+    leaves every strongly connected group as MPVO meets it."""
     t0 = time.perf_counter()
     if native.kernel() == "native":
-        return _native_order(graph, eye, direction, mesh, method, t0)
+        return _native_order(graph, eye, direction, mesh, method, t0, resolve)
     s = orient(graph, eye, direction)
     levels, _, node_groups, _ = toposort(graph, s)
     seq = np.concatenate(levels) if levels else np.zeros(0, np.int32)
-    return finish_order(graph, mesh, seq, node_groups, t0, method, len(levels))
+    return _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, len(levels))
+
+
+def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy"):
+    """The finished order, with the cyclic groups that hold imaginary cells ordered by their
+    faces first (group_resolve.py) unless ``resolve`` is False."""
+    if resolve and node_groups:
+        from .group_resolve import resolve_groups
+
+        if s is None:  # the native sort orients in C; the numpy orientation only when groups need it
+            s = orient(graph, eye, direction)
+        seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
+    res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels)
+    res.kernel = kernel
+    return res
 
 
 def _native_tables(graph: SortGraph):
@@ -329,7 +348,7 @@ def _native_tables(graph: SortGraph):
     return t
 
 
-def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float) -> SortResult:
+def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float, resolve: bool) -> SortResult:
     """The same sort in one compiled call: orientation, in-degrees, a FIFO Kahn queue
     (a concatenation of the levels), and Tarjan's SCC on the cells left at a stall,
     its components emitted in topological order, each cyclic one contiguously."""
@@ -337,9 +356,8 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
     ptr, he = _native_tables(graph)
     seq, spans, n_levels, _ = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, h)
-    res = finish_order(graph, mesh, seq, [seq[a:b] for a, b in spans], t0, method, n_levels)
-    res.kernel = "native"
-    return res
+    return _resolved(graph, None, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
+                     n_levels, kernel="native")
 
 
 def oriented_edges(graph: SortGraph, eye=None, direction=None):
