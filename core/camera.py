@@ -10,6 +10,10 @@ row j with row 0 at the TOP, has its ray through
 on the image plane at distance 1: direction unit(f + x r + y u), origin the eye. Only
 points in front of the eye (ray parameter t >= 0) are seen.
 
+Lens shift (``shift = (sx, sy)``, image-plane units: tan units for perspective, world units
+for orthographic) moves the image window: x and y above get + sx and + sy (an off-axis
+frustum, as Blender's camera shift).
+
 Orthographic: parallel rays along ``direction`` (or target - eye). The image covers
 ``ortho_scale`` world units vertically and ``ortho_scale W / H`` horizontally, centred on
 ``target`` (or on ``eye`` when no target is given); pixel (i, j) has its ray origin
@@ -40,8 +44,12 @@ def _unit(v, what):
 
 class Camera:
     def __init__(self, eye=None, target=None, up=None, fov_deg: float = 30.0, width: int = 256, height: int = 256,
-                 orthographic: bool = False, direction=None, ortho_scale: float | None = None):
+                 orthographic: bool = False, direction=None, ortho_scale: float | None = None,
+                 shift=(0.0, 0.0)):
         self.width, self.height = int(width), int(height)
+        self.shift = tuple(float(v) for v in shift)
+        if len(self.shift) != 2 or not all(math.isfinite(v) for v in self.shift):
+            raise ValueError(f"shift must be two finite numbers, got {shift!r}")
         if self.width < 1 or self.height < 1:
             raise ValueError(f"image size must be positive, got {width} x {height}")
         self.orthographic = bool(orthographic)
@@ -102,8 +110,8 @@ class Camera:
         """(x (W,), y (H,)) image-plane coordinates of the pixel centres (see module docstring)."""
         W, H = self.width, self.height
         half = self.ortho_scale / 2 if self.orthographic else math.tan(math.radians(self.fov_deg) / 2)
-        x = (2 * (np.arange(W) + 0.5) / W - 1) * half * W / H
-        y = (1 - 2 * (np.arange(H) + 0.5) / H) * half
+        x = (2 * (np.arange(W) + 0.5) / W - 1) * half * W / H + self.shift[0]
+        y = (1 - 2 * (np.arange(H) + 0.5) / H) * half + self.shift[1]
         return x, y
 
     def rays(self):
@@ -135,6 +143,7 @@ class Camera:
         else:
             z = np.where(c[:, 2] > 0, c[:, 2], np.nan)
             px, py = c[:, 0] / z, c[:, 1] / z
+        px, py = px - self.shift[0], py - self.shift[1]
         i = (px / (half * W / H) + 1) * W / 2 - 0.5
         j = (1 - py / half) * H / 2 - 0.5
         return np.stack([i, j], axis=-1), c[:, 2]
@@ -160,12 +169,28 @@ class Camera:
             P[0, 0], P[1, 1] = 1 / (top * aspect), 1 / top
             P[2, 2], P[2, 3] = -2 / (far - near), -(far + near) / (far - near)
             P[3, 3] = 1
+            P[0, 3], P[1, 3] = -self.shift[0] * P[0, 0], -self.shift[1] * P[1, 1]
             return P
         f = 1 / math.tan(math.radians(self.fov_deg) / 2)
         P[0, 0], P[1, 1] = f / aspect, f
+        P[0, 2], P[1, 2] = self.shift[0] * P[0, 0], self.shift[1] * P[1, 1]
         P[2, 2], P[2, 3] = (far + near) / (near - far), 2 * far * near / (near - far)
         P[3, 2] = -1
         return P
+
+    def ray_distance(self, axis_depth) -> np.ndarray:
+        """(H, W) ray parameter t (``rays()``) of the points at view-axis depth ``axis_depth``
+        (H, W): the distance along ``forward`` from the origin of ``view_matrix`` (the eye;
+        for orthographic cameras the image centre), as Blender's Z pass measures it from the
+        camera. Perspective t = z |f + x r + y u|; orthographic rays start on the centre's
+        plane, so t = z."""
+        z = np.asarray(axis_depth, dtype=np.float64)
+        if z.shape != (self.height, self.width):
+            raise ValueError(f"depth must be ({self.height}, {self.width}), got {z.shape}")
+        if self.orthographic:
+            return z.copy()
+        x, y = self.pixel_plane()
+        return z * np.sqrt(1.0 + x[None, :] ** 2 + y[:, None] ** 2)
 
     def __repr__(self):
         kind = f"ortho scale={self.ortho_scale}" if self.orthographic else f"fov={self.fov_deg}"
@@ -185,3 +210,38 @@ def view_vector(eye=None, direction=None):
             raise ValueError("view direction must not be zero")
         v = v / norm
     return ("eye" if eye is not None else "direction"), v
+
+
+def camera_from_blender_params(matrix_world, width: int, height: int, *, ortho: bool = False,
+                               lens: float = 50.0, sensor_width: float = 36.0, sensor_height: float = 24.0,
+                               sensor_fit: str = "AUTO", ortho_scale: float = 1.0, shift_x: float = 0.0,
+                               shift_y: float = 0.0, pixel_aspect: float = 1.0) -> Camera:
+    """Camera matching a Blender camera (its parameters as plain numbers; no bpy here).
+
+    matrix_world: (4, 4) camera object matrix (looks down its -Z, +Y up, scale ignored).
+    Blender's sensor fit: AUTO fits ``sensor_width`` (or the ortho scale) to the larger image
+    side, HORIZONTAL to the width, VERTICAL ``sensor_height`` to the height; the shift is in
+    units of that fitted side. Square pixels only (``pixel_aspect`` must be 1)."""
+    if abs(pixel_aspect - 1.0) > 1e-9:
+        raise ValueError(f"non-square pixels (aspect {pixel_aspect:g}) are not supported")
+    m = np.asarray(matrix_world, dtype=np.float64)
+    eye = m[:3, 3]
+    forward = -m[:3, 2] / np.linalg.norm(m[:3, 2])
+    up = m[:3, 1] / np.linalg.norm(m[:3, 1])
+    W, H = int(width), int(height)
+    fit = sensor_fit.upper()
+    if fit not in ("AUTO", "HORIZONTAL", "VERTICAL"):
+        raise ValueError(f"unknown sensor fit {sensor_fit!r}")
+    horizontal = fit == "HORIZONTAL" or (fit == "AUTO" and W >= H)
+    if ortho:
+        side = float(ortho_scale)  # the fitted side, world units
+    else:
+        size = sensor_height if fit == "VERTICAL" else sensor_width
+        side = float(size) / float(lens)  # the fitted side on the image plane at distance 1
+    half_y = side / 2 * (H / W if horizontal else 1.0)
+    shift = (float(shift_x) * side, float(shift_y) * side)
+    if ortho:
+        return Camera(eye=eye, target=eye, up=up, width=W, height=H, orthographic=True, direction=forward,
+                      ortho_scale=2 * half_y, shift=shift)
+    return Camera(eye=eye, target=eye + forward, up=up, fov_deg=math.degrees(2 * math.atan(half_y)),
+                  width=W, height=H, shift=shift)

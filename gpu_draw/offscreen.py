@@ -39,8 +39,10 @@ def read_offscreen(off, width: int, height: int) -> np.ndarray:
 
 def render_matrices(renderer: VolumeRenderer, view, proj, width: int, height: int, order,
                     group_spans=None, light=None, model_matrix=None, fmt: str = "RGBA32F",
-                    max_layers=None) -> np.ndarray:
-    """Draw with explicit 4x4 matrices into a fresh offscreen; returns the (H, W, 4) image."""
+                    max_layers=None, clip_depth=None) -> np.ndarray:
+    """Draw with explicit 4x4 matrices into a fresh offscreen; returns the (H, W, 4) image.
+    clip_depth: optional (H, W) view-axis depth of opaque surfaces (row 0 at the top, inf
+    where none), at which every ray segment ends (VolumeRenderer.set_depth_clip)."""
     import gpu
 
     ensure_gpu_context()
@@ -50,20 +52,30 @@ def render_matrices(renderer: VolumeRenderer, view, proj, width: int, height: in
             fb = gpu.state.active_framebuffer_get()
             fb.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
             gpu.state.viewport_set(0, 0, int(width), int(height))
+            if clip_depth is not None:
+                clip = np.asarray(clip_depth, np.float32)
+                if clip.shape != (int(height), int(width)):
+                    raise ValueError(f"clip_depth must be ({height}, {width}), got {clip.shape}")
+                renderer.set_depth_clip(clip[::-1])
             renderer.draw(view, proj, order, group_spans, model_matrix=model_matrix, light=light,
                           max_layers=max_layers)
         return read_offscreen(off, int(width), int(height))
     finally:
+        if clip_depth is not None:
+            renderer.set_depth_clip(None)
         off.free()
 
 
 def render_offscreen(mesh, camera, table, order, group_spans=None, light=None, field=None,
                      real_mask=None, renderer: VolumeRenderer | None = None, fmt: str = "RGBA32F",
-                     model_matrix=None, max_layers=None):
+                     model_matrix=None, max_layers=None, clip_depth=None):
     """GPU image of ``mesh`` seen by ``camera`` (core.camera.Camera: perspective or
     orthographic) with pre-integration ``table`` (core.preintegrate.PreintegrationTable),
     tets drawn in ``order`` (back to front; indices >= mesh.n_tets are imaginary cells).
     light: core.lighting.Light or a renderer.DEFAULT_LIGHT-style dict.
+
+    clip_depth: optional (H, W) depth of opaque surfaces along the camera's view axis from
+    its view-matrix origin (the eye; an orthographic camera's centre), row 0 at the top.
 
     Returns (H, W, 4) float32 premultiplied linear RGBA, row 0 at the top. Pass a
     ``renderer`` already holding this mesh and table to skip re-packing them."""
@@ -76,4 +88,5 @@ def render_offscreen(mesh, camera, table, order, group_spans=None, light=None, f
     view = np.asarray(camera.view_matrix(), float)
     proj = np.asarray(camera.projection_matrix(near, far), float)
     return render_matrices(renderer, view, proj, camera.width, camera.height, order, group_spans,
-                           light=light, model_matrix=model_matrix, fmt=fmt, max_layers=max_layers)
+                           light=light, model_matrix=model_matrix, fmt=fmt, max_layers=max_layers,
+                           clip_depth=clip_depth)

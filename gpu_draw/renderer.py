@@ -255,9 +255,9 @@ class VolumeRenderer:
                 [*light_obj, 1.0 if lt["headlight"] else 0.0],
                 [lt["ambient"], lt["diffuse"], lt["specular"], lt["exponent"]],
                 [-1.0 if lt["weight"] is None else float(lt["weight"]), ti["ref_length"], 0.0, 0.0],
-                [ti["lo"], 1.0 / (ti["hi"] - ti["lo"]), 0.0, 0.0],
+                [ti["lo"], 1.0 / (ti["hi"] - ti["lo"]), proj[2, 2], proj[2, 3]],
                 [*ti["dims"], packing.TEXTURE_WIDTH],
-                [mode, 0, 0, 0],
+                [mode, self._clip_mode(proj), 0, 0],
                 to_world[:3, :3],
             )
             return gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", len(block) // 4, np.frombuffer(block, np.float32)))
@@ -273,6 +273,7 @@ class VolumeRenderer:
             for i in range(3):
                 shader.uniform_sampler(f"table{i}", g[f"table{i}"])
             shader.uniform_sampler("layer_depth", layer_tex)
+            shader.uniform_sampler("clip_depth", self._clip_texture())
             return ubo  # keep alive until drawn
 
         def draw_slots(a, b):
@@ -304,6 +305,38 @@ class VolumeRenderer:
             gpu.state.blend_set(saved_blend)
             gpu.state.depth_test_set(saved_depth)
             gpu.state.depth_mask_set(saved_mask)
+
+    # ---- opaque depth clip (final renders, viewport) -------------------------------
+    def set_depth_clip(self, distance=None):
+        """End every ray segment at an opaque surface: ``distance`` (H, W) float, the
+        surface's view-axis depth (distance from the camera plane along the view direction,
+        Blender's Z pass; ``inf`` where nothing is hit), rows bottom first as the framebuffer
+        (pixel (x, y) of the viewport is texel (x, y)). None switches clipping off."""
+        from . import textures as T
+
+        self._gpu.pop("clip_tex", None)
+        if distance is None:
+            self.clip_distance = None
+            return
+        d = np.asarray(distance, dtype=np.float32)
+        if d.ndim != 2:
+            raise ValueError(f"depth clip must be an (H, W) array, got shape {d.shape}")
+        self.clip_distance = np.where(np.isfinite(d), d, np.float32(3.0e38))[..., None]
+
+    def _clip_mode(self, proj) -> int:
+        """0: no clip, 1: perspective (clip w is the view depth), 2: orthographic."""
+        if getattr(self, "clip_distance", None) is None:
+            return 0
+        return 1 if abs(proj[3, 3]) < 1e-12 else 2
+
+    def _clip_texture(self):
+        from . import textures as T
+
+        if getattr(self, "clip_distance", None) is None:
+            return self._gpu["dummy_depth"]
+        if "clip_tex" not in self._gpu:
+            self._gpu["clip_tex"] = T.texture_2d(self.clip_distance, "R32F")
+        return self._gpu["clip_tex"]
 
     def _draw_group_peeled(self, a, b, bind, draw_slots, depth_test, max_layers):
         """Composite slots [a, b) back to front per pixel by depth peeling."""

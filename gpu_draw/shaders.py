@@ -23,9 +23,10 @@ struct TetParams {
   vec4 light;     /* xyz: unit vector towards the light (object space); w = 1: headlight */
   vec4 weights;   /* ambient, diffuse, specular s, exponent p */
   vec4 extra;     /* fixed w (< 0: pre-integrated), ref_length, depth epsilon, 0 */
-  vec4 srange;    /* scalar lo, 1 / (hi - lo), 0, 0 */
+  vec4 srange;    /* scalar lo, 1 / (hi - lo), projection [2][2], [2][3] (orthographic clip) */
   ivec4 dims;     /* table sizes: n_sf, n_sb, n_l, data texture width */
-  ivec4 mode;     /* x: 0 composite, 1 depth peel, 2 composite current layer */
+  ivec4 mode;     /* x: 0 composite, 1 depth peel, 2 composite current layer;
+                     y: opaque depth clip 0 off, 1 perspective, 2 orthographic */
   vec4 to_world0; /* rows of the linear part of object -> world: segment lengths are world */
   vec4 to_world1;
   vec4 to_world2;
@@ -88,8 +89,24 @@ void table_fetch(vec3 c, bool lit, out vec4 a, out vec4 b, out vec4 d)
 
 SHADE_FUNCTION
 
+/* View-axis depth (distance from the camera plane) of a point in shifted object space: the
+   clip w for a perspective projection, from the clip z for an orthographic one. */
+float view_depth(vec3 x)
+{
+  vec4 c = P.mvp * vec4(x, 1.0);
+  return P.mode.y == 1 ? c.w : (P.srange.w - c.z) / P.srange.z;
+}
+
 void main()
 {
+  float clip_d = 3.0e38;
+  if (P.mode.y != 0) {
+    /* an opaque surface ends the ray: nothing of a tet entered behind it */
+    clip_d = texelFetch(clip_depth, ivec2(gl_FragCoord.xy), 0).r;
+    if (view_depth(obj_pos) >= clip_d) {
+      discard;
+    }
+  }
   if (P.mode.x != 0) {
     float prev = texelFetch(layer_depth, ivec2(gl_FragCoord.xy), 0).r;
     if (P.mode.x == 1 && gl_FragCoord.z >= prev - P.extra.z) {
@@ -119,6 +136,13 @@ void main()
   }
   float t_len = max(t_exit, 0.0);
   vec3 q = p + t_len * dir;
+  if (P.mode.y != 0) {
+    /* the segment ends at the surface (view depth is affine along the ray) */
+    float dp = view_depth(p), dq = view_depth(q);
+    if (dq > clip_d) {
+      q = p + (q - p) * clamp((clip_d - dp) / (dq - dp), 0.0, 1.0);
+    }
+  }
   vec3 seg = q - p;
   float len = length(vec3(dot(P.to_world0.xyz, seg), dot(P.to_world1.xyz, seg), dot(P.to_world2.xyz, seg)));
   vec4 sc = tet_texel(tet_id, 4);
@@ -182,6 +206,7 @@ def get_shader():
         info.sampler(5, "FLOAT_2D", "order_tex")
         info.sampler(6, "FLOAT_2D", "tet_verts")
         info.sampler(7, "FLOAT_2D", "points_tex")
+        info.sampler(8, "FLOAT_2D", "clip_depth")
         info.vertex_in(0, "VEC4", "unused")
         info.vertex_out(iface)
         info.fragment_out(0, "VEC4", "out_color")

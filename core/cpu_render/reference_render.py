@@ -50,11 +50,13 @@ def segment_light_dots(frags: Fragments, dirs: np.ndarray, light: Light):
 
 def render_exact(mesh, camera: Camera, tf: TransferFunction, light=None, density_scale: float = 1.0,
                  field: str | None = None, max_candidates: int = 1_500_000, specular: str = "exact",
-                 **quadrature) -> np.ndarray:
+                 clip_distance=None, **quadrature) -> np.ndarray:
     """(H, W, 4) float32 premultiplied linear RGBA, integrated exactly per segment.
     specular "exact": the highlight integral of |G(t).L|^p along the segment (the truth);
     "model": the paper's representative gradient (w, s) from the exact integrals, i.e. the
     table's lighting model without the table, to isolate order and table errors.
+    ``clip_distance``: optional (H, W) distance along each pixel's ray (``camera.rays()``'s t)
+    of an opaque surface; segments are ended there (``depth_clip.clip_fragments``).
     ``quadrature`` is passed on to ``integrate_segments`` (n_max, ds_cells, dtau, order)."""
     if specular not in ("exact", "model"):
         raise ValueError(f'specular must be "exact" or "model", got {specular!r}')
@@ -63,7 +65,16 @@ def render_exact(mesh, camera: Camera, tf: TransferFunction, light=None, density
     W, H = camera.width, camera.height
     image = np.zeros((H * W, 4))
     _, dirs = camera.rays()
+    if clip_distance is not None:
+        from .depth_clip import clip_fragments
+
+        clip = np.asarray(clip_distance, dtype=np.float64)
+        if clip.shape != (H, W):
+            raise ValueError(f"clip_distance must be ({H}, {W}), got {clip.shape}")
+        clip = clip.reshape(-1)
     for r0, r1, fr in iter_fragments(mesh, camera, field, light.is_lit, max_candidates):
+        if clip_distance is not None:
+            fr = clip_fragments(fr, clip)
         if len(fr) == 0:
             continue
         order = np.lexsort((fr.t_in, fr.pixel))
