@@ -1,0 +1,531 @@
+"""The volume in Blender's own final renders (F12, animations, ``blender -b -f/-a``, bpy).
+
+Design: the scene's engine (Workbench, EEVEE, Cycles, any other) renders as usual, with a
+depth pass switched on for the duration of the render; then, per frame, in ``render_post``:
+
+1. the Render Result (Combined + Depth, every pass linear float) is saved to a temporary
+   multilayer EXR and read back (the only way Python can read a Render Result's pixels);
+2. each shown volume is drawn for this frame's camera with the depth as a clip: every ray
+   segment ends at the opaque surface's depth (``VolumeRenderer.set_depth_clip``), so a
+   surface inside a tet cuts it exactly; with a GPU context the viewport renderer draws
+   offscreen, otherwise the exact CPU renderer (``core.cpu_render.reference_render``) does;
+3. the volumes are composited over the engine's image (premultiplied "over": what lies
+   behind the clipped segments is the surface), the colour legend on top;
+4. the result goes into the image "Tetra Render" and, when the engine wrote a file for this
+   frame, over that file, saved with the scene's own output settings (format, bit depth,
+   view transform) through ``Image.save_render``.
+
+A GPU context inside a render handler: Blender gives one to a RenderEngine that sets
+``bl_use_gpu_context``. A tiny internal engine (``TETRA_GPU_PASS``) is rendered nested
+from the handler (a 4 x 4 throw-away scene) and runs the drawing in its ``render()``; this
+works in background mode without a display (Mesa llvmpipe through EGL here).
+
+The volume objects' own boundary surfaces are hidden from the render meanwhile (they are
+the volume's outline, not opaque geometry).
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+import traceback
+
+import bpy
+import numpy as np
+from bpy.app.handlers import persistent
+
+from . import storage
+
+RESULT_IMAGE = "Tetra Render"
+PASS_SCENE = "tetra_gpu_pass"
+_state: dict = {"restore": [], "t_pre": 0.0, "job": None, "result": None, "renderers": {}}
+
+
+class TETRA_RE_gpu_pass(bpy.types.RenderEngine):
+    """Internal: runs the volume drawing of a final render with a GPU context."""
+
+    bl_idname = "TETRA_GPU_PASS"
+    bl_label = "Tetra GPU pass (internal)"
+    bl_use_gpu_context = True
+    bl_use_preview = False
+
+    def render(self, depsgraph):
+        job = _state.get("job")
+        if job is None:
+            return
+        try:
+            _state["result"] = ("ok", job())
+        except Exception as e:  # handed back to the caller, raised there
+            _state["result"] = ("error", e)
+
+
+def _gpu_active() -> bool:
+    try:
+        import gpu
+
+        gpu.types.GPUOffScreen(4, 4).free()
+        return True
+    except Exception:
+        return False
+
+
+def _pass_scene():
+    sc = bpy.data.scenes.get(PASS_SCENE)
+    if sc is None:
+        sc = bpy.data.scenes.new(PASS_SCENE)
+        cam = bpy.data.objects.new(PASS_SCENE, bpy.data.cameras.new(PASS_SCENE))
+        sc.collection.objects.link(cam)
+        sc.camera = cam
+        sc.render.resolution_x = sc.render.resolution_y = 4
+        sc.render.resolution_percentage = 100
+        sc.use_fake_user = False
+    sc.render.engine = TETRA_RE_gpu_pass.bl_idname
+    return sc
+
+
+def _drop_pass_scene():
+    sc = bpy.data.scenes.get(PASS_SCENE)
+    if sc is not None:
+        cam = sc.camera
+        data = cam.data if cam is not None else None
+        bpy.data.scenes.remove(sc)
+        if cam is not None:
+            bpy.data.objects.remove(cam)
+        if data is not None:
+            bpy.data.cameras.remove(data)
+
+
+def run_with_gpu(fn):
+    """fn() with an active GPU context: directly when one is active, else inside a nested
+    render of the internal GPU engine. Raises GPUUnavailable when neither works."""
+    from ..gpu_draw.context import GPUUnavailable
+
+    if _gpu_active():
+        return fn()
+    sc = _pass_scene()
+    _state["job"], _state["result"] = fn, None
+    try:
+        bpy.ops.render.render(scene=sc.name)
+    except Exception as e:
+        raise GPUUnavailable(f"nested GPU render failed: {e}") from e
+    finally:
+        _state["job"] = None
+        _drop_pass_scene()
+    res = _state.pop("result", None)
+    _state["result"] = None
+    if res is None:
+        raise GPUUnavailable("the GPU pass engine did not run")
+    if res[0] == "error":
+        raise res[1]
+    return res[1]
+
+
+# ---------------------------------------------------------------------------- scene facts
+def volume_objects(scene) -> list:
+    """Tetra objects of ``scene`` whose volume is shown and that render."""
+    out = []
+    for ob in scene.objects:
+        if ob.type != "MESH" or not ob.tetra.is_tetra or not ob.tetra.show_volume:
+            continue
+        if ob.get("tetra_hidden_for_render") is None and ob.hide_render:
+            continue
+        if storage.has_mesh(ob.data):
+            out.append(ob)
+    return out
+
+
+def render_size(scene) -> tuple[int, int]:
+    r = scene.render
+    return (max(1, int(r.resolution_x * r.resolution_percentage / 100)),
+            max(1, int(r.resolution_y * r.resolution_percentage / 100)))
+
+
+def scene_camera(scene, width: int, height: int):
+    """core.camera.Camera of the scene's camera at the current frame."""
+    from ..core.camera import camera_from_blender_params
+
+    cam = scene.camera
+    if cam is None:
+        raise ValueError("the scene has no camera")
+    d = cam.data
+    if d.type not in ("PERSP", "ORTHO"):
+        raise ValueError(f"camera {cam.name!r}: {d.type} cameras are not supported (perspective or orthographic)")
+    r = scene.render
+    return camera_from_blender_params(
+        np.array(cam.matrix_world, dtype=np.float64), width, height, ortho=d.type == "ORTHO",
+        lens=d.lens, sensor_width=d.sensor_width, sensor_height=d.sensor_height, sensor_fit=d.sensor_fit,
+        ortho_scale=d.ortho_scale, shift_x=d.shift_x, shift_y=d.shift_y,
+        pixel_aspect=r.pixel_aspect_x / r.pixel_aspect_y)
+
+
+# ---------------------------------------------------------------------------- render result
+def read_multilayer(path, layer: str | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """(combined (H, W, 4), depth (H, W) or None) of one view layer of a Blender multilayer
+    EXR (single- or multi-part), row 0 at the top, linear premultiplied."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise OSError(f"cannot read {path}: {oiio.geterror()}")
+    found: dict = {}
+    try:
+        sub = 0
+        while inp.seek_subimage(sub, 0):
+            spec = inp.spec()
+            names = list(spec.channelnames)
+            pix = None
+            for ci, name in enumerate(names):
+                parts = name.split(".")
+                if len(parts) < 3:
+                    continue
+                lay, pas, ch = ".".join(parts[:-2]), parts[-2], parts[-1]
+                if layer is not None and lay != layer:
+                    continue
+                if (pas, ch) in found:
+                    continue
+                if pas in ("Combined", "Depth"):
+                    if pix is None:
+                        pix = np.asarray(inp.read_image(sub, 0, 0, len(names), "float"), np.float32)
+                        pix = pix.reshape(spec.height, spec.width, len(names))
+                    found[(pas, ch)] = pix[..., ci]
+                    found.setdefault("layer", lay)
+            sub += 1
+    finally:
+        inp.close()
+    if not all(("Combined", c) in found for c in "RGBA"):
+        raise ValueError(f"{path}: no Combined pass" + (f" in view layer {layer!r}" if layer else ""))
+    combined = np.stack([found[("Combined", c)] for c in "RGBA"], axis=-1)
+    depth = found.get(("Depth", "Z"))
+    return combined, depth
+
+
+def save_render_result(scene, path) -> None:
+    """The scene's Render Result as a 32-bit multilayer EXR (all passes)."""
+    im = bpy.data.images.get("Render Result")
+    if im is None or im.type != "RENDER_RESULT":
+        im = next((i for i in bpy.data.images if i.type == "RENDER_RESULT"), None)
+    if im is None:
+        raise RuntimeError("no Render Result image to read the engine's pixels from")
+    s = scene.render.image_settings
+    saved = (s.media_type, s.file_format, s.color_depth, s.exr_codec)
+    try:
+        s.media_type = "MULTI_LAYER_IMAGE"
+        s.color_depth = "32"
+        s.exr_codec = "ZIP"
+        im.save_render(str(path), scene=scene)
+    finally:
+        s.media_type = saved[0]
+        if s.file_format != saved[1]:
+            s.file_format = saved[1]
+        s.color_depth, s.exr_codec = saved[2], saved[3]
+
+
+# ---------------------------------------------------------------------------- drawing
+def _object_view(ob, camera):
+    """(eye-or-direction sort call result, light dict in world space) for ``camera``."""
+    from .volume_source import object_light, object_sort
+
+    m = np.array(ob.matrix_world, dtype=np.float64)
+    inv = np.linalg.inv(m)
+    if camera.orthographic:
+        d = inv[:3, :3] @ np.asarray(camera.forward, float)
+        res = object_sort(ob, direction=d / np.linalg.norm(d))
+    else:
+        res = object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3])
+    light = object_light(ob)
+    if not light["headlight"]:
+        d = m[:3, :3] @ np.asarray(light["direction"], float)
+        light["direction"] = tuple(d / np.linalg.norm(d))
+    return res, light, m
+
+
+def render_volume_gpu(ob, camera, depth=None) -> np.ndarray:
+    """(H, W, 4) premultiplied linear RGBA of one object's volume, GPU offscreen (needs an
+    active GPU context), each ray ended at ``depth`` (H, W view-axis depth, inf: none)."""
+    from ..gpu_draw.offscreen import render_offscreen
+    from ..gpu_draw.renderer import VolumeRenderer
+    from .volume_source import object_field, object_table
+
+    mesh = storage.load_mesh(ob.data)
+    field = object_field(ob, mesh)
+    res, light, m = _object_view(ob, camera)
+    key = (ob.data.session_uid, int(ob.data.get(storage.VERSION_KEY, 0)), field)
+    cached = _state["renderers"].get(ob.name)
+    table = object_table(ob)
+    if cached is None or cached[0] != key:
+        r = VolumeRenderer()
+        r.set_mesh(mesh, field)
+        cached = [key, r, None]
+        _state["renderers"][ob.name] = cached
+    r = cached[1]
+    if cached[2] is not table:
+        r.set_tables(table)
+        cached[2] = table
+    return render_offscreen(mesh, camera, table, res.order, res.group_spans, light=light, renderer=r,
+                            model_matrix=m, clip_depth=depth)
+
+
+def render_volume_cpu(ob, camera, depth=None) -> np.ndarray:
+    """The same image with the exact CPU reference renderer (no GPU needed; slow)."""
+    from ..core.cpu_render.reference_render import render_exact
+    from ..core.optics.lighting import Light
+    from .render_op import world_mesh
+    from .tf_ops import object_transfer_function
+    from .volume_source import object_field, object_light
+
+    mesh = storage.load_mesh(ob.data)
+    m = np.array(ob.matrix_world, dtype=np.float64)
+    lt = object_light(ob)
+    direction = None
+    if not lt["headlight"]:
+        d = m[:3, :3] @ np.asarray(lt["direction"], float)
+        direction = tuple(d / np.linalg.norm(d))
+    light = Light(lt["ambient"], lt["diffuse"], lt["specular"], lt["exponent"], direction, lt["weight"])
+    clip = None if depth is None else camera.ray_distance(np.where(np.isfinite(depth), depth, np.inf))
+    return render_exact(world_mesh(mesh, m), camera, object_transfer_function(ob), light=light,
+                        field=object_field(ob, mesh), clip_distance=clip)
+
+
+def composite_volumes(scene, combined, depth, camera, engine: str = "auto"):
+    """Every shown volume of ``scene`` over ``combined`` (H, W, 4, row 0 at the top),
+    clipped at ``depth``; the far ones first. Returns (image, engine used)."""
+    obs = volume_objects(scene)
+
+    def dist(ob):  # volumes are composited whole, by the distance of their box centres
+        m = np.array(ob.matrix_world, dtype=np.float64)
+        c = np.mean(np.array([tuple(v) for v in ob.bound_box], float), axis=0)
+        return float(np.linalg.norm(m[:3, :3] @ c + m[:3, 3] - camera.eye))
+
+    obs.sort(key=dist, reverse=True)
+    out = np.asarray(combined, np.float32).copy()
+
+    def draw_all(fn):
+        img = out
+        for ob in obs:
+            vol = fn(ob, camera, depth)
+            img = vol + (1.0 - vol[..., 3:4]) * img
+        return img
+
+    if engine in ("auto", "gpu"):
+        from ..gpu_draw.context import GPUUnavailable
+
+        try:
+            return run_with_gpu(lambda: draw_all(render_volume_gpu)), "gpu"
+        except GPUUnavailable as e:
+            if engine == "gpu":
+                raise
+            print(f"[tetra_convexify] no GPU context for the final render ({e}); using the exact CPU renderer")
+    return draw_all(render_volume_cpu), "cpu"
+
+
+def store_result_image(rgba: np.ndarray):
+    """Put (H, W, 4) linear premultiplied RGBA into the float image "Tetra Render"."""
+    H, W = rgba.shape[:2]
+    im = bpy.data.images.get(RESULT_IMAGE)
+    if im is None or tuple(im.size) != (W, H) or not im.is_float:
+        if im is not None:
+            bpy.data.images.remove(im)
+        im = bpy.data.images.new(RESULT_IMAGE, W, H, alpha=True, float_buffer=True)
+    im.colorspace_settings.name = _linear_name()
+    im.alpha_mode = "PREMUL"
+    im.pixels.foreach_set(np.ascontiguousarray(rgba[::-1], dtype=np.float32).reshape(-1))
+    im.update()
+    return im
+
+
+def _linear_name() -> str:
+    items = bpy.types.ColorManagedInputColorspaceSettings.bl_rna.properties["name"].enum_items.keys()
+    for n in ("Linear Rec.709", "Linear", "Linear CIE-XYZ D65"):
+        if n in items:
+            return n
+    return items[0]
+
+
+def written_file(scene) -> str | None:
+    """The file the engine wrote for the current frame, if any (newer than render_pre)."""
+    r = scene.render
+    cands = [r.frame_path(frame=scene.frame_current)]
+    still = bpy.path.abspath(r.filepath)
+    if r.use_file_extension and not still.lower().endswith(r.file_extension.lower()):
+        still += r.file_extension
+    cands.append(still)
+    t0 = _state["t_pre"]
+    best = None
+    for p in cands:
+        try:
+            mt = os.path.getmtime(p)
+        except OSError:
+            continue
+        if mt >= t0 - 1e-3 and (best is None or mt > best[0]):
+            best = (mt, p)
+    return None if best is None else best[1]
+
+
+def finish_frame(scene) -> dict:
+    """Composite the volumes into this frame's render (see the module docstring); returns
+    what was done (for tests and the console)."""
+    from .legend_render import composite_legend
+
+    obs = volume_objects(scene)
+    if not obs:
+        return {}
+    W, H = render_size(scene)
+    camera = scene_camera(scene, W, H)
+    tmp = tempfile.mkdtemp(prefix="tetra_render_")
+    exr = os.path.join(tmp, "result.exr")
+    try:
+        save_render_result(scene, exr)
+        combined, depth = read_multilayer(exr)
+    finally:
+        try:
+            os.remove(exr)
+            os.rmdir(tmp)
+        except OSError:
+            pass
+    if combined.shape[:2] != (H, W):
+        raise ValueError(f"render result is {combined.shape[1]} x {combined.shape[0]}, expected {W} x {H} (border renders are not supported)")
+    if depth is None:
+        print("[tetra_convexify] the render has no depth pass: the volume is not clipped by opaque geometry")
+    else:
+        depth = np.where(depth >= 0.99e10, np.inf, depth.astype(np.float64))  # background
+    t = time.perf_counter()
+    img, engine = composite_volumes(scene, combined, depth, camera)
+    img = composite_legend(scene, obs, img)
+    seconds = time.perf_counter() - t
+    store_result_image(img)
+    path = written_file(scene)
+    if path is not None:
+        if scene.render.image_settings.media_type == "VIDEO":
+            print(f"[tetra_convexify] {path}: video output cannot be rewritten; render images and encode them")
+            path = None
+        else:
+            bpy.data.images[RESULT_IMAGE].save_render(path, scene=scene)
+    info = {"frame": scene.frame_current, "engine": engine, "volumes": [o.name for o in obs],
+            "file": path, "seconds": seconds}
+    _state.setdefault("log", []).append(info)
+    return info
+
+
+# ---------------------------------------------------------------------------- handlers
+def _prepare(scene):
+    """Before a render: depth passes on, the volumes' boundary surfaces hidden."""
+    restore = _state["restore"]
+    obs = volume_objects(scene)
+    if not obs:
+        return
+    for vl in scene.view_layers:
+        if vl.use and not vl.use_pass_z:
+            vl.use_pass_z = True
+            restore.append((vl, "use_pass_z", False))
+    for ob in obs:
+        if not ob.hide_render:
+            ob["tetra_hidden_for_render"] = 1
+            ob.hide_render = True
+            restore.append((ob, "hide_render", False))
+
+
+def _restore(*_args):
+    for target, attr, value in reversed(_state["restore"]):
+        try:
+            setattr(target, attr, value)
+            if attr == "hide_render" and "tetra_hidden_for_render" in target:
+                del target["tetra_hidden_for_render"]
+        except ReferenceError:  # removed meanwhile
+            pass
+    _state["restore"].clear()
+    _state["renderers"].clear()
+
+
+@persistent
+def _on_render_init(scene, *_):
+    if scene.name == PASS_SCENE:
+        return
+    try:
+        _prepare(scene)
+    except Exception:
+        traceback.print_exc()
+
+
+@persistent
+def _on_render_pre(scene, *_):
+    if scene.name != PASS_SCENE:
+        _state["t_pre"] = time.time()
+
+
+@persistent
+def _on_render_post(scene, *_):
+    if scene.name == PASS_SCENE or not volume_objects(scene):
+        return
+    if not bpy.app.background:
+        return  # the UI renders in a job thread: finished on the main thread when done
+    try:
+        if hasattr(scene, "frame_set"):
+            scene.frame_set(scene.frame_current)  # originals follow this frame's animation
+        info = finish_frame(scene)
+        print(f"[tetra_convexify] frame {info.get('frame')}: volume composited ({info.get('engine')}, "
+              f"{info.get('seconds', 0):.2f} s){' -> ' + info['file'] if info.get('file') else ''}")
+    except Exception as e:
+        print(f"[tetra_convexify] the volume could not be added to the render: {type(e).__name__}: {e}")
+        traceback.print_exc()
+
+
+def _finish_in_ui(scene_name, cancelled):
+    scene = bpy.data.scenes.get(scene_name)
+    if scene is None or cancelled:
+        _restore()
+        return None
+    try:
+        finish_frame(scene)
+        im = bpy.data.images.get(RESULT_IMAGE)
+        for win in bpy.context.window_manager.windows:
+            for area in win.screen.areas:
+                if area.type == "IMAGE_EDITOR" and area.spaces.active.image is not None \
+                        and area.spaces.active.image.type == "RENDER_RESULT":
+                    area.spaces.active.image = im
+    except Exception as e:
+        print(f"[tetra_convexify] the volume could not be added to the render: {type(e).__name__}: {e}")
+    _restore()
+    return None
+
+
+def _done(scene, cancelled):
+    if scene.name == PASS_SCENE:
+        return
+    if bpy.app.background:
+        _restore()
+    else:  # UI: the last frame is finished on the main thread (a one-shot timer)
+        name = scene.name
+        bpy.app.timers.register(lambda: _finish_in_ui(name, cancelled), first_interval=0.0)
+
+
+@persistent
+def _on_render_complete(scene, *_):
+    _done(scene, False)
+
+
+@persistent
+def _on_render_cancel(scene, *_):
+    _done(scene, True)
+
+
+HANDLERS = (("render_init", _on_render_init), ("render_pre", _on_render_pre), ("render_post", _on_render_post),
+            ("render_complete", _on_render_complete), ("render_cancel", _on_render_cancel))
+CLASSES = (TETRA_RE_gpu_pass,)
+
+
+def register():
+    for c in CLASSES:
+        bpy.utils.register_class(c)
+    for name, fn in HANDLERS:
+        lst = getattr(bpy.app.handlers, name)
+        if fn not in lst:
+            lst.append(fn)
+
+
+def unregister():
+    for name, fn in HANDLERS:
+        lst = getattr(bpy.app.handlers, name)
+        if fn in lst:
+            lst.remove(fn)
+    for c in reversed(CLASSES):
+        bpy.utils.unregister_class(c)
