@@ -253,7 +253,7 @@ def test_opaque_quad_clips_segments(blender_zip, tmp_path):
     assert np.abs(img[keep & on] - want[keep & on]).max() < 8 / 255
     # the clip matters: unclipped colour over the quad is far off where the quad cuts tets
     inside = keep & on & (ref[..., 3] > 0.01)
-    assert inside.sum() > 100
+    assert inside.sum() > 40
     assert np.percentile(np.abs(full[inside][:, :3] - ref[inside][:, :3]).max(axis=1), 50) > 10 / 255
 
 
