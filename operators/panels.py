@@ -104,11 +104,55 @@ class VIEW3D_PT_tetra_transfer(TetraSubPanel, bpy.types.Panel):
             layout.template_color_ramp(s.tf_texture, "color_ramp", expand=True)
         else:
             layout.operator("tetra.apply_preset", text="Create colour ramp")
+        layout.operator_menu_enum("tetra.apply_colormap", "colormap", text="Colour Map", icon="COLOR")
+        row = layout.row(align=True)
+        row.operator("tetra.load_transfer_function", text="Load", icon="FILEBROWSER")
+        row.operator("tetra.save_transfer_function", text="Save", icon="FILE_TICK")
         row = layout.row(align=True)
         row.prop(s, "range_min")
         row.prop(s, "range_max")
         layout.operator("tetra.fit_range", icon="FULLSCREEN_ENTER")
         layout.prop(s, "density")
+        draw_view_transform_hint(layout, context.scene)
+
+
+def draw_view_transform_hint(layout, scene):
+    """Quantitative colours (a colour map's values in the image) need the Standard view
+    transform; Filmic/AgX change them."""
+    from .tf_file_ops import standard_view
+
+    if not standard_view(scene):
+        box = layout.box()
+        box.label(text=f"View transform {scene.view_settings.view_transform}: colours differ", icon="ERROR")
+        box.label(text="Quantitative images want Standard")
+        box.operator("tetra.use_standard_view", icon="COLOR")
+
+
+class VIEW3D_PT_tetra_legend(TetraSubPanel, bpy.types.Panel):
+    bl_label = "Colour Legend"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        L = _tetra(context).tetra_legend
+        row = layout.row(align=True)
+        row.prop(L, "show_viewport", toggle=True)
+        row.prop(L, "show_render", toggle=True)
+        col = layout.column()
+        col.prop(L, "title")
+        col.prop(L, "units")
+        row = col.row(align=True)
+        row.prop(L, "position", text="")
+        row.prop(L, "orientation", text="")
+        row = col.row(align=True)
+        row.prop(L, "length")
+        row.prop(L, "thickness")
+        row = col.row(align=True)
+        row.prop(L, "ticks")
+        row.prop(L, "number_format", text="")
+        if L.number_format != "auto":
+            col.prop(L, "digits")
+        col.prop(L, "slab")
 
 
 class VIEW3D_PT_tetra_lighting(TetraSubPanel, bpy.types.Panel):
@@ -144,9 +188,11 @@ class VIEW3D_PT_tetra_render(TetraSubPanel, bpy.types.Panel):
         row.prop(s, "render_width")
         row.prop(s, "render_height")
         layout.operator("tetra.render_image", icon="RENDER_STILL")
+        layout.label(text="F12 and animations include shown volumes", icon="INFO")
+        draw_view_transform_hint(layout, context.scene)
 
 
 CLASSES = (VIEW3D_PT_tetra, VIEW3D_PT_tetra_convexify, VIEW3D_PT_tetra_volume,
-           VIEW3D_PT_tetra_transfer, VIEW3D_PT_tetra_lighting, VIEW3D_PT_tetra_render)
+           VIEW3D_PT_tetra_transfer, VIEW3D_PT_tetra_legend, VIEW3D_PT_tetra_lighting, VIEW3D_PT_tetra_render)
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

@@ -56,6 +56,7 @@ s.sort_method = "nc"  # convex voxel blocks: MPVO-NC is exact
 ob.location = cfg["location"]
 ob.rotation_euler = cfg["rotation"]
 s.show_volume = True
+ob.tetra_legend.show_render = cfg.get("legend", False)
 
 cd = bpy.data.cameras.new("cam")
 cam = bpy.data.objects.new("cam", cd)
@@ -107,7 +108,7 @@ sc.display.shading.show_shadows = False
 sc.display.shading.show_object_outline = False
 if cfg["engine"] == "CYCLES":
     sc.cycles.samples = 1
-    sc.cycles.pixel_filter_width = 0.01
+    sc.cycles.filter_width = 0.01
     sc.cycles.use_denoising = False
 if cfg["engine"] == "BLENDER_EEVEE":
     sc.eevee.taa_render_samples = 1
