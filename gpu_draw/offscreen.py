@@ -33,7 +33,13 @@ def read_offscreen(off, width: int, height: int) -> np.ndarray:
     import gpu
 
     buf = off.texture_color.read()
-    img = np.array(buf.to_list() if not hasattr(buf, "__array_interface__") else buf, dtype=np.float32)
+    try:
+        # A flat view of the pixels: the buffer protocol of a (h, w, 4) gpu Buffer reports
+        # permuted strides, and to_list() takes seconds at 1080p (12 s here).
+        buf.dimensions = int(width) * int(height) * 4
+        img = np.array(buf, dtype=np.float32)
+    except (AttributeError, TypeError, ValueError):
+        img = np.array(buf.to_list(), dtype=np.float32)
     return img.reshape(height, width, 4)[::-1].copy()
 
 

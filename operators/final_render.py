@@ -371,6 +371,12 @@ def finish_frame(scene) -> dict:
         return {}
     W, H = render_size(scene)
     camera = scene_camera(scene, W, H)
+    clock = [time.perf_counter()]
+
+    def lap():
+        clock.append(time.perf_counter())
+        return round(clock[-1] - clock[-2], 4)
+
     tmp = tempfile.mkdtemp(prefix="tetra_render_")
     exr = os.path.join(tmp, "result.exr")
     try:
@@ -388,10 +394,11 @@ def finish_frame(scene) -> dict:
         print("[tetra_convexify] the render has no depth pass: the volume is not clipped by opaque geometry")
     else:
         depth = np.where(depth >= 0.99e10, np.inf, depth.astype(np.float64))  # background
-    t = time.perf_counter()
+    t_read = lap()
     img, engine = composite_volumes(scene, combined, depth, camera)
+    t_volume = lap()
     img = composite_legend(scene, obs, img)
-    seconds = time.perf_counter() - t
+    t_legend = lap()
     store_result_image(img)
     path = written_file(scene)
     if path is not None:
@@ -400,8 +407,10 @@ def finish_frame(scene) -> dict:
             path = None
         else:
             bpy.data.images[RESULT_IMAGE].save_render(path, scene=scene)
-    info = {"frame": scene.frame_current, "engine": engine, "volumes": [o.name for o in obs],
-            "file": path, "seconds": seconds}
+    t_write = lap()
+    info = {"frame": scene.frame_current, "engine": engine, "volumes": [o.name for o in obs], "file": path,
+            "seconds": clock[-1] - clock[0], "read_s": t_read, "volume_s": t_volume, "legend_s": t_legend,
+            "write_s": t_write}
     _state.setdefault("log", []).append(info)
     return info
 
