@@ -185,7 +185,7 @@ def cmd_render(args):
 
         conv = _convexification(mesh, args) if args.method == "convex" else None
         graph = build_sort_graph(mesh, conv) if args.method != "centroid" else None
-        eye, direction = (None, camera.direction) if camera.orthographic else (camera.eye, None)
+        eye, direction = (None, camera.forward) if camera.orthographic else (camera.eye, None)
         t = time.perf_counter()
         res = sort_view(args.method, mesh, graph, eye=eye, direction=direction)
         sort_ms = 1000 * (time.perf_counter() - t)
@@ -212,6 +212,11 @@ def cmd_render(args):
             rgba = render_image(mesh, camera, tf, "order", order=order, group_spans=spans, light=light,
                                 density_scale=density, field=field)
     render_s = time.perf_counter() - t1
+    if getattr(args, "legend", False):
+        from .gpu_draw.legend import legend_over
+
+        diag = float(sum((b - a) ** 2 for a, b in zip(*mesh.bounds)) ** 0.5)
+        rgba = legend_over(rgba, tf.scaled(density), field, slab=0.1 * diag)
     from .core.image_io import write_image
 
     write_image(args.out, rgba)
@@ -269,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--light", choices=["none", "ambient", "diffuse", "specular"], default="none")
     s.add_argument("--field", help="point field (default: the first)")
     s.add_argument("--engine", choices=["cpu", "gpu"], default="cpu")
+    s.add_argument("--legend", action="store_true", help="draw a colour legend (scalar bar) into the image")
     _convex_args(s)
     s = sub.add_parser("batch", help="tools/batch.py in Blender: convexify a folder, export, turntable frames, report")
     s.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of tools/batch.py (--input DIR --output DIR ...)")

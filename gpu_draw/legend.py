@@ -93,3 +93,22 @@ def bar_only_image(layout, bar_rgba: np.ndarray, width: int, height: int) -> np.
     x0, y0, x1, y1 = (int(v) for v in layout.bar)
     img[y0:y1, x0:x1] = bar_rgba[: y1 - y0, : x1 - x0]
     return img[::-1].copy()
+
+
+def legend_over(rgba: np.ndarray, tf, title: str = "", units: str = "", slab: float = 1.0, **layout_kw) -> np.ndarray:
+    """``rgba`` (H, W, 4, row 0 at the top) with a legend of ``tf`` (TransferFunction with its
+    density) on top; labels need a GPU context (made here if possible), else the bar only."""
+    from ..core.optics.legend import bar_pixels, layout_legend
+    from .context import GPUUnavailable, ensure_gpu_context
+
+    H, W = rgba.shape[:2]
+    lo, hi = tf.range
+    lay = layout_legend(W, H, lo, hi, title, units, **layout_kw)
+    bar = bar_pixels(tf, lay, slab)
+    try:
+        ensure_gpu_context()
+        leg = render_legend_image(lay, bar, W, H)
+    except (GPUUnavailable, ImportError, SystemError) as e:
+        print(f"legend without labels: no GPU drawing ({e})")
+        leg = bar_only_image(lay, bar, W, H)
+    return leg + (1.0 - leg[..., 3:4]) * np.asarray(rgba, np.float32)
