@@ -2,7 +2,6 @@
 written as PNG (8-bit sRGB) or EXR (linear float, premultiplied)."""
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 
@@ -51,7 +50,7 @@ def world_mesh(mesh, matrix):
 def render_object(ob, camera):
     """(H, W, 4) premultiplied linear RGBA of the object's volume seen by ``camera``."""
     from ..gpu_draw.offscreen import render_offscreen
-    from .volume_source import object_field, object_light, object_sort, object_table
+    from .volume_source import object_field, object_sort, object_table, object_world_light
 
     mesh = storage.load_mesh(ob.data)
     m = np.array(ob.matrix_world, dtype=np.float64)
@@ -61,10 +60,7 @@ def render_object(ob, camera):
         res = object_sort(ob, direction=d / np.linalg.norm(d))
     else:
         res = object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3])
-    light = object_light(ob)
-    if light.direction is not None:  # object space -> world space, as the renderer wants it
-        d = m[:3, :3] @ np.asarray(light.direction, float)
-        light = dataclasses.replace(light, direction=tuple(d / np.linalg.norm(d)))
+    light = object_world_light(ob, m)
     return render_offscreen(world_mesh(mesh, m), camera, object_table(ob), res.order, res.group_spans,
                             light=light, field=object_field(ob, mesh))
 

@@ -42,6 +42,18 @@ def object_light(ob):
                  weight=None if s.spec_weight_auto else float(s.spec_weight))
 
 
+def object_world_light(ob, matrix_world):
+    """``object_light`` with a fixed light's direction turned into world space (what the
+    renderers take)."""
+    import dataclasses
+
+    light = object_light(ob)
+    if light.direction is None:
+        return light
+    d = np.asarray(matrix_world, dtype=np.float64)[:3, :3] @ np.asarray(light.direction, float)
+    return dataclasses.replace(light, direction=tuple(d / np.linalg.norm(d)))
+
+
 def object_field(ob, mesh):
     f = ob.tetra.field
     if f in mesh.point_data:
