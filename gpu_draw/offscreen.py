@@ -59,7 +59,7 @@ def render_matrices(renderer: VolumeRenderer, view, proj, width: int, height: in
 
 def render_offscreen(mesh, camera, table, order, group_spans=None, light=None, field=None,
                      real_mask=None, renderer: VolumeRenderer | None = None, fmt: str = "RGBA32F",
-                     model_matrix=None, max_layers=None):
+                     model_matrix=None, max_layers=None, interpolate_cells: bool = False):
     """GPU image of ``mesh`` seen by ``camera`` (core.camera.Camera: perspective or
     orthographic) with pre-integration ``table`` (core.preintegrate.PreintegrationTable),
     tets drawn in ``order`` (back to front; indices >= mesh.n_tets are imaginary cells).
@@ -70,7 +70,7 @@ def render_offscreen(mesh, camera, table, order, group_spans=None, light=None, f
     ensure_gpu_context()
     if renderer is None:
         renderer = VolumeRenderer()
-        renderer.set_mesh(mesh, field, real_mask=real_mask)
+        renderer.set_mesh(mesh, field, real_mask=real_mask, interpolate_cells=interpolate_cells)
         renderer.set_tables(table)
     near, far = clip_planes(mesh, camera, model_matrix=model_matrix)
     view = np.asarray(camera.view_matrix(), float)

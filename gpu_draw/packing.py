@@ -6,7 +6,7 @@ tet, so each tet is described by TEXELS_PER_TET RGBA texels fetched with texelFe
 
     texel 0..3  face plane i (opposite vertex i): outward normal n (xyz), offset d (w),
                 points x on the plane satisfy n.x = d
-    texel 4     scalar s(x) = g.x + c: g (xyz), c (w)
+    texel 4     scalar s(x) = g.x + c: g (xyz), c (w); a cell field has g = 0
     texel 5..7  gradient field G(x) = M x + b: row k of M (xyz), b_k (w)
 
 Coordinates are relative to ``origin`` (the mesh bounds centre) so that float32 keeps the
@@ -65,8 +65,17 @@ def affine_fit(points: np.ndarray, tets: np.ndarray, values: np.ndarray, grad_la
     return jac, c
 
 
-def pack_tets(mesh: TetMesh, values: np.ndarray, gradients: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """(rows, TEXTURE_WIDTH, 4) float32 texel image with TEXELS_PER_TET texels per tet."""
+def pack_tets(mesh: TetMesh, values: np.ndarray | None, gradients: np.ndarray, origin: np.ndarray,
+              cell_values: np.ndarray | None = None) -> np.ndarray:
+    """(rows, TEXTURE_WIDTH, 4) float32 texel image with TEXELS_PER_TET texels per tet.
+
+    ``values`` (n,) per point, or ``cell_values`` (m,) per tet: a cell value is the affine
+    field g = 0, c = value, so the shader's front and back scalars are equal."""
+    if cell_values is not None:
+        cell_values = np.asarray(cell_values, dtype=np.float64)
+        if cell_values.shape != (mesh.n_tets,):
+            raise ValueError(f"cell field has shape {cell_values.shape}, mesh has {mesh.n_tets} tets")
+        values = np.zeros(mesh.n_points)  # placeholder: replaced per tet below
     if len(values) != mesh.n_points or gradients.shape != (mesh.n_points, 3):
         raise ValueError(
             f"field has {len(values)} values and gradients {gradients.shape}, mesh has {mesh.n_points} points"
@@ -79,8 +88,11 @@ def pack_tets(mesh: TetMesh, values: np.ndarray, gradients: np.ndarray, origin: 
     out[:, 0:4, :3] = n
     out[:, 0:4, 3] = np.einsum("mfi,mfi->mf", n, p0)
     gl = barycentric_gradients(pts, tets, nrm)
-    g, c = affine_fit(pts, tets, values, gl)
-    out[:, 4, :3], out[:, 4, 3] = g, c
+    if cell_values is None:
+        g, c = affine_fit(pts, tets, values, gl)
+        out[:, 4, :3], out[:, 4, 3] = g, c
+    else:
+        out[:, 4, 3] = cell_values
     jac, b = affine_fit(pts, tets, gradients, gl)
     out[:, 5:8, :3], out[:, 5:8, 3] = jac, b
     return texel_rows(out.reshape(-1, 4))

@@ -89,17 +89,25 @@ class VolumeRenderer:
 
     # ---- data ---------------------------------------------------------------
     def set_mesh(self, mesh, field_name: str | None = None, *, values=None, gradients=None,
-                 real_mask=None):
+                 real_mask=None, cell_values=None, interpolate_cells: bool = False):
         """Pack ``mesh`` for drawing. ``real_mask`` (m,) bool marks real cells; cells that
-        are False (imaginary cells of a convexified mesh) are never drawn."""
-        if values is None:
+        are False (imaginary cells of a convexified mesh) are never drawn. A cell field (or
+        ``cell_values`` (m,)) is drawn constant in each tet unless ``interpolate_cells``."""
+        if values is None and cell_values is None:
+            names = mesh.field_names
             if field_name is None:
-                if len(mesh.point_data) != 1:
-                    raise ValueError(f"choose a field: the mesh has {sorted(mesh.point_data)}")
-                field_name = next(iter(mesh.point_data))
-            if field_name not in mesh.point_data:
-                raise KeyError(f"field {field_name!r} not in mesh (has {sorted(mesh.point_data)})")
-            values = mesh.point_data[field_name]
+                if len(names) != 1:
+                    raise ValueError(f"choose a field: the mesh has {sorted(names)}")
+                field_name = names[0]
+            if field_name not in names:
+                raise KeyError(f"field {field_name!r} not in mesh (has {sorted(names)})")
+            values = mesh.point_values(field_name)
+            if field_name in mesh.cell_data and not interpolate_cells:
+                cell_values = mesh.cell_data[field_name]
+        if values is None:  # explicit cell values: light by their interpolation to the points
+            from ..core.mesh.tetmesh import cell_to_points
+
+            values = cell_to_points(mesh.tets, mesh.volumes, np.asarray(cell_values, float), mesh.n_points)
         values = np.asarray(values, dtype=np.float64)
         if gradients is None:  # the reference renderer's gradients (unit, volume-weighted)
             from ..core.mesh.gradients import vertex_gradients
@@ -112,7 +120,7 @@ class VolumeRenderer:
         self.origin = mesh.bounds.mean(axis=0)
         self.mesh = mesh
         self._static = dict(
-            tet_data=packing.pack_tets(mesh, values, np.asarray(gradients, float), self.origin),
+            tet_data=packing.pack_tets(mesh, values, np.asarray(gradients, float), self.origin, cell_values),
             tet_verts=packing.tet_vertex_texels(mesh),
             points=packing.point_texels(mesh, self.origin),
         )

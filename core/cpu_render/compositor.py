@@ -60,8 +60,10 @@ def order_ranks(order, n_tets: int, group_spans=None):
 
 def render_order(mesh, camera: Camera, tf: TransferFunction, order, group_spans=None, light=None,
                  density_scale: float = 1.0, field: str | None = None, table: PreintegrationTable | None = None,
-                 ref_length: float | None = None, resolution=(128, 64), max_candidates: int = 1_500_000) -> np.ndarray:
-    """(H, W, 4) float32 premultiplied linear RGBA composited in the given back-to-front order."""
+                 ref_length: float | None = None, resolution=(128, 64), max_candidates: int = 1_500_000,
+                 interpolate_cells: bool = False) -> np.ndarray:
+    """(H, W, 4) float32 premultiplied linear RGBA composited in the given back-to-front order
+    (a cell field constant in each tet unless ``interpolate_cells``)."""
     light = as_light(light)
     if table is None:
         if ref_length is None:
@@ -73,7 +75,7 @@ def render_order(mesh, camera: Camera, tf: TransferFunction, order, group_spans=
     W, H = camera.width, camera.height
     image = np.zeros((H * W, 4))
     _, dirs = camera.rays()
-    for r0, r1, fr in iter_fragments(mesh, camera, field, light.is_lit, max_candidates):
+    for r0, r1, fr in iter_fragments(mesh, camera, field, light.is_lit, max_candidates, interpolate_cells):
         keep = drawn[fr.tet]
         if not np.all(keep):
             fr = Fragments(*(None if a is None else a[keep] for a in

@@ -54,14 +54,29 @@ class Fragments:
 
 
 def resolve_field(mesh, field) -> str:
-    """The named point field, or the first one when field is None; a clear error otherwise."""
+    """The named point or cell field, or the first one when field is None; a clear error otherwise."""
+    names = mesh.field_names
     if field is None:
-        if not mesh.point_data:
-            raise ValueError("the mesh has no point scalar field to render")
-        field = next(iter(mesh.point_data))
-    if field not in mesh.point_data:
-        raise ValueError(f"no point field {field!r} on the mesh; it has {sorted(mesh.point_data)}")
+        if not names:
+            raise ValueError("the mesh has no scalar field to render")
+        field = names[0]
+    if field not in names:
+        raise ValueError(f"no field {field!r} on the mesh; it has point fields {sorted(mesh.point_data)} "
+                         f"and cell fields {sorted(mesh.cell_data)}")
     return field
+
+
+def field_arrays(mesh, field, interpolate_cells: bool = False):
+    """(point_values (n,) or None, cell_values (m,) or None, point values for gradients (n,)).
+
+    A cell field is constant inside each tet (front and back scalar equal) unless
+    ``interpolate_cells``, which uses its volume-weighted interpolation to the points. The
+    lighting gradient of a cell field is that of its point interpolation."""
+    field = resolve_field(mesh, field)
+    pv = mesh.point_values(field)
+    if field in mesh.cell_data and not interpolate_cells:
+        return None, mesh.cell_data[field], pv
+    return pv, None, pv
 
 
 class _TetSetup:
@@ -166,10 +181,11 @@ def _clip(setup, tets, X, Y, scale, orthographic):
 
 
 def iter_fragments(mesh, camera: Camera, field: str | None = None, with_gradients: bool = True,
-                   max_candidates: int = 1_500_000):
-    """Yield (row_start, row_stop, Fragments) for consecutive bands of image rows."""
+                   max_candidates: int = 1_500_000, interpolate_cells: bool = False):
+    """Yield (row_start, row_stop, Fragments) for consecutive bands of image rows. A cell
+    field gives s_f = s_b = the tet's value (see ``field_arrays``)."""
     field = resolve_field(mesh, field)
-    values = mesh.point_data[field]
+    values, cell_values, _ = field_arrays(mesh, field, interpolate_cells)
     grads = mesh_vertex_gradients(mesh, field) if with_gradients else None
     setup = _TetSetup(mesh, camera)
     W, H = camera.width, camera.height
@@ -203,8 +219,12 @@ def iter_fragments(mesh, camera: Camera, field: str | None = None, with_gradient
             ok, t_in, t_out, lam_in, lam_out = _clip(setup, tet, X, Y, scale, camera.orthographic)
             tet, pix = tet[ok], pix[ok]
             vt = mesh.tets[tet]
-            s_f = np.einsum("ck,ck->c", lam_in, values[vt])
-            s_b = np.einsum("ck,ck->c", lam_out, values[vt])
+            if cell_values is not None:
+                s_f = cell_values[tet]
+                s_b = s_f.copy()
+            else:
+                s_f = np.einsum("ck,ck->c", lam_in, values[vt])
+                s_b = np.einsum("ck,ck->c", lam_out, values[vt])
             if with_gradients:
                 gv = grads[vt]  # (k, 4, 3)
                 G_f = np.einsum("ck,ckj->cj", lam_in, gv).astype(np.float32)
@@ -216,6 +236,7 @@ def iter_fragments(mesh, camera: Camera, field: str | None = None, with_gradient
 
 
 def compute_fragments(mesh, camera: Camera, field: str | None = None, with_gradients: bool = True,
-                      max_candidates: int = 1_500_000) -> Fragments:
+                      max_candidates: int = 1_500_000, interpolate_cells: bool = False) -> Fragments:
     """All fragments of the image at once (for small images or tests)."""
-    return Fragments.concatenate([f for _, _, f in iter_fragments(mesh, camera, field, with_gradients, max_candidates)])
+    return Fragments.concatenate([f for _, _, f in iter_fragments(mesh, camera, field, with_gradients, max_candidates,
+                                                                  interpolate_cells)])

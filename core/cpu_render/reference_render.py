@@ -50,11 +50,12 @@ def segment_light_dots(frags: Fragments, dirs: np.ndarray, light: Light):
 
 def render_exact(mesh, camera: Camera, tf: TransferFunction, light=None, density_scale: float = 1.0,
                  field: str | None = None, max_candidates: int = 1_500_000, specular: str = "exact",
-                 **quadrature) -> np.ndarray:
+                 interpolate_cells: bool = False, **quadrature) -> np.ndarray:
     """(H, W, 4) float32 premultiplied linear RGBA, integrated exactly per segment.
     specular "exact": the highlight integral of |G(t).L|^p along the segment (the truth);
     "model": the paper's representative gradient (w, s) from the exact integrals, i.e. the
     table's lighting model without the table, to isolate order and table errors.
+    A cell field is constant in each tet unless ``interpolate_cells``.
     ``quadrature`` is passed on to ``integrate_segments`` (n_max, ds_cells, dtau, order)."""
     if specular not in ("exact", "model"):
         raise ValueError(f'specular must be "exact" or "model", got {specular!r}')
@@ -63,7 +64,7 @@ def render_exact(mesh, camera: Camera, tf: TransferFunction, light=None, density
     W, H = camera.width, camera.height
     image = np.zeros((H * W, 4))
     _, dirs = camera.rays()
-    for r0, r1, fr in iter_fragments(mesh, camera, field, light.is_lit, max_candidates):
+    for r0, r1, fr in iter_fragments(mesh, camera, field, light.is_lit, max_candidates, interpolate_cells):
         if len(fr) == 0:
             continue
         order = np.lexsort((fr.t_in, fr.pixel))

@@ -46,8 +46,9 @@ def vertex_gradients(points: np.ndarray, tets: np.ndarray, values: np.ndarray, v
 
 
 def mesh_vertex_gradients(mesh, field: str) -> np.ndarray:
-    """``vertex_gradients`` of a TetMesh's point field, cached on the mesh object."""
+    """``vertex_gradients`` of a TetMesh's point field (of a cell field: of its interpolation to
+    the points), cached on the mesh object."""
     cache = mesh.__dict__.setdefault("_vertex_gradient_cache", {})
     if field not in cache:
-        cache[field] = vertex_gradients(mesh.points, mesh.tets, mesh.point_data[field], mesh.volumes)
+        cache[field] = vertex_gradients(mesh.points, mesh.tets, mesh.point_values(field), mesh.volumes)
     return cache[field]

@@ -56,8 +56,8 @@ def read_mesh(path, field: str | None = None) -> TetMesh:
         points, tets, cell_src, fields, cell_fields = _read_meshio(path, MESHIO_FORMATS[ext])
         lines = None
     mesh = build_mesh(points, tets, fields, path, cell_src=cell_src, tet_lines=lines, cell_fields=cell_fields)
-    if field is not None and field not in mesh.point_data:
-        raise MeshError(f"no point field named {field!r} (available: {', '.join(mesh.point_data) or 'none'})", path)
+    if field is not None and field not in mesh.point_data and field not in mesh.cell_data:
+        raise MeshError(f"no field named {field!r} (available: {', '.join(mesh.field_names) or 'none'})", path)
     return mesh
 
 
@@ -225,7 +225,7 @@ def _check_indices(cells, n_points, path, line_of, cell_offset=0):
 
 def build_mesh(points, tets, fields, path="", cell_src=None, tet_lines=None, cell_fields=None) -> TetMesh:
     """Orient tets, drop degenerate ones (warning with the count), reject faces shared by
-    three or more tets, average cell fields to points, and return the TetMesh."""
+    three or more tets, keep cell fields per tet, and return the TetMesh."""
     points = np.asarray(points, dtype=np.float64)
     tets = np.asarray(tets, dtype=np.int64)
     cell_src = np.arange(len(tets), dtype=np.int64) if cell_src is None else np.asarray(cell_src, dtype=np.int64)
@@ -246,14 +246,9 @@ def build_mesh(points, tets, fields, path="", cell_src=None, tet_lines=None, cel
     tets[inverted] = tets[inverted][:, [0, 1, 3, 2]]
     tets, cell_src, vol = tets[keep], cell_src[keep], np.abs(vol[keep])
     data = dict(fields)
-    for name, cv in (cell_fields or {}).items():
-        # Volume-weighted average of the incident cells' values at each point.
-        w = np.repeat(vol, 4)
-        acc = np.bincount(tets.ravel(), weights=w * np.repeat(cv[cell_src], 4), minlength=len(points))
-        den = np.bincount(tets.ravel(), weights=w, minlength=len(points))
-        key = name if name not in data else f"{name}_cell"
-        data[key] = np.divide(acc, den, out=np.zeros_like(acc), where=den > 0)
-    mesh = TetMesh(points, tets, data, cell_ids=cell_src, reoriented=reoriented, dropped=dropped, source=str(path))
+    # Cell fields stay per tet (constant inside each); a split cell's tets share its value.
+    cdata = {(name if name not in data else f"{name}_cell"): cv[cell_src] for name, cv in (cell_fields or {}).items()}
+    mesh = TetMesh(points, tets, data, cdata, cell_ids=cell_src, reoriented=reoriented, dropped=dropped, source=str(path))
     bad = mesh.nonmanifold_faces()
     if len(bad):
         f = bad[0]

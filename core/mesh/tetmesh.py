@@ -1,4 +1,4 @@
-"""The tetrahedral mesh model: points, positively oriented tets, point scalar fields.
+"""The tetrahedral mesh model: points, positively oriented tets, point and cell scalar fields.
 
 Everything derived (volumes, face adjacency, boundary) is computed once, vectorised,
 and cached on first access. The object never changes after construction.
@@ -31,6 +31,8 @@ class TetMesh:
     points:     (n, 3) float64
     tets:       (m, 4) int64, every tet positively oriented (see ``signed_volumes``)
     point_data: name -> (n,) float64 scalar per point
+    cell_data:  name -> (m,) float64 scalar per tet, constant inside it (names never
+                repeat a point field's)
     cell_ids:   (m,) int64, the id of each tet in the source file (tets dropped as
                 degenerate are absent, so ids can be checked against the file)
     reoriented, dropped: how many tets the reader flipped or removed
@@ -40,6 +42,7 @@ class TetMesh:
     points: np.ndarray
     tets: np.ndarray
     point_data: dict = field(default_factory=dict)
+    cell_data: dict = field(default_factory=dict)
     cell_ids: np.ndarray | None = None
     reoriented: int = 0
     dropped: int = 0
@@ -60,7 +63,14 @@ class TetMesh:
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "tets", tets)
         object.__setattr__(self, "cell_ids", ids)
+        cdata = {str(k): np.ascontiguousarray(v, dtype=np.float64) for k, v in self.cell_data.items()}
+        for k, v in cdata.items():
+            if v.shape != (len(tets),):
+                raise ValueError(f"cell field {k!r} has shape {v.shape}, expected ({len(tets)},)")
+            if k in data:
+                raise ValueError(f"cell field {k!r} has the name of a point field")
         object.__setattr__(self, "point_data", data)
+        object.__setattr__(self, "cell_data", cdata)
 
     # ---- sizes -------------------------------------------------------------
     @property
@@ -166,7 +176,69 @@ class TetMesh:
         return abs(self.hull_volume - self.volume) <= rtol * self.hull_volume
 
     # ---- fields ------------------------------------------------------------
+    @property
+    def field_names(self) -> list:
+        """Point fields, then cell fields."""
+        return list(self.point_data) + list(self.cell_data)
+
+    def is_cell_field(self, name: str) -> bool:
+        self._check_field(name)
+        return name in self.cell_data
+
+    def _check_field(self, name):
+        if name not in self.point_data and name not in self.cell_data:
+            raise KeyError(f"no field {name!r} on the mesh (point fields: {sorted(self.point_data)}, "
+                           f"cell fields: {sorted(self.cell_data)})")
+
+    def point_values(self, name: str) -> np.ndarray:
+        """(n,) the point field, or a cell field interpolated to the points (volume-weighted
+        mean of the incident tets' values; cached)."""
+        self._check_field(name)
+        if name in self.point_data:
+            return self.point_data[name]
+        cache = self.__dict__.setdefault("_cell_to_point_cache", {})
+        if name not in cache:
+            cache[name] = cell_to_points(self.tets, self.volumes, self.cell_data[name], self.n_points)
+        return cache[name]
+
     def field_range(self, name: str) -> tuple[float, float]:
-        v = self.point_data[name][np.unique(self.tets)]
+        self._check_field(name)
+        if name in self.cell_data:
+            v = self.cell_data[name]
+        else:
+            v = self.point_data[name][np.unique(self.tets)]
         return float(v.min()), float(v.max())
+
+    GEOMETRY_CACHE = ("volumes", "volume", "bounds", "centroids", "_faces", "neighbors", "boundary_tet",
+                      "boundary_local", "boundary_faces", "boundary_normals", "hull_volume", "geometry_hash")
+
+    def with_fields(self, point_data=None, cell_data=None, source=None) -> "TetMesh":
+        """The same geometry (arrays shared, cached topology carried over) with other fields."""
+        m = TetMesh(self.points, self.tets, point_data or {}, cell_data or {}, cell_ids=self.cell_ids,
+                    reoriented=self.reoriented, dropped=self.dropped, source=self.source if source is None else source)
+        for k in self.GEOMETRY_CACHE:
+            if k in self.__dict__:
+                m.__dict__[k] = self.__dict__[k]
+        return m
+
+    @cached_property
+    def geometry_hash(self) -> str:
+        """Digest of points and tets: equal for meshes that can share one convexification."""
+        import hashlib
+
+        h = hashlib.blake2b(digest_size=16)
+        h.update(np.array(self.points.shape + self.tets.shape, dtype=np.int64).tobytes())
+        h.update(self.points.tobytes())
+        h.update(self.tets.tobytes())
+        return h.hexdigest()
+
+
+def cell_to_points(tets: np.ndarray, volumes: np.ndarray, values: np.ndarray, n_points: int) -> np.ndarray:
+    """(n,) volume-weighted mean of the (m,) cell values of the tets around each point
+    (0 at points no tet uses)."""
+    w = np.repeat(volumes, 4)
+    idx = tets.ravel()
+    acc = np.bincount(idx, weights=w * np.repeat(values, 4), minlength=n_points)
+    den = np.bincount(idx, weights=w, minlength=n_points)
+    return np.divide(acc, den, out=np.zeros_like(acc), where=den > 0)
 

@@ -18,7 +18,8 @@ def write_mesh(mesh: TetMesh, path, field: str | None = None) -> Path:
     if ext == ".vtu":
         import meshio
 
-        m = meshio.Mesh(mesh.points, [("tetra", mesh.tets)], point_data=dict(mesh.point_data))
+        m = meshio.Mesh(mesh.points, [("tetra", mesh.tets)], point_data=dict(mesh.point_data),
+                        cell_data={k: [v] for k, v in mesh.cell_data.items()})
         meshio.write(os.fspath(path), m, file_format="vtu")
     elif ext == ".off":
         write_off(mesh, path, field)

@@ -2,7 +2,7 @@
 
 usage: python render_jobs.py JOBS.pkl OUT.npz
 
-Each job is a dict: points, tets, values, gradients (or None), real_mask, table (a
+Each job is a dict: points, tets, values (or cell_values: a cell field), gradients (or None), real_mask, table (a
 PreintegrationTable or a dict tex0, tex1, tex2, lo, hi, ref_length), order, spans, light,
 max_layers, and either view, proj, width, height, model (explicit matrices) or camera (a
 core.camera.Camera, rendered through offscreen.render_offscreen).
@@ -33,10 +33,14 @@ def main(jobs_path, out_path):
     out = {}
     cache = {}
     for job in jobs:
-        key = (id(job["points"]), id(job["tets"]), id(job["values"]), id(job.get("real_mask")))
+        key = (id(job["points"]), id(job["tets"]), id(job.get("values")), id(job.get("cell_values")),
+               id(job.get("real_mask")))
         r = cache.get(key)
         if r is None:
-            mesh = TetMesh(job["points"], job["tets"], point_data={"f": job["values"]})
+            if job.get("cell_values") is not None:  # a cell field, drawn constant per tet
+                mesh = TetMesh(job["points"], job["tets"], cell_data={"f": job["cell_values"]})
+            else:
+                mesh = TetMesh(job["points"], job["tets"], point_data={"f": job["values"]})
             r = VolumeRenderer()
             r.set_mesh(mesh, "f", gradients=job.get("gradients"), real_mask=job.get("real_mask"))
             cache[key] = r
