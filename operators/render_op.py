@@ -44,7 +44,7 @@ def world_mesh(mesh, matrix):
         return mesh
     pts = mesh.points @ m[:3, :3].T + m[:3, 3]
     tets = mesh.tets if np.linalg.det(m[:3, :3]) > 0 else mesh.tets[:, [0, 1, 3, 2]]
-    return TetMesh(pts, tets, mesh.point_data, cell_ids=mesh.cell_ids, source=mesh.source)
+    return TetMesh(pts, tets, mesh.point_data, mesh.cell_data, cell_ids=mesh.cell_ids, source=mesh.source)
 
 
 def render_object(ob, camera):

@@ -38,13 +38,17 @@ def mesh_to_arrays(mesh: TetMesh) -> dict:
     }
     for i, v in enumerate(mesh.point_data.values()):
         out[f"field_{i}"] = v.astype(np.float64)
+    out["cell_field_names"] = np.array(list(mesh.cell_data), dtype=str)
+    for i, v in enumerate(mesh.cell_data.values()):
+        out[f"cell_field_{i}"] = v.astype(np.float64)
     return out
 
 
 def mesh_from_arrays(d: dict) -> TetMesh:
     names = [str(n) for n in d["field_names"]]
     fields = {n: d[f"field_{i}"] for i, n in enumerate(names)}
-    return TetMesh(d["points"], d["tets"].astype(np.int64), fields, cell_ids=d["cell_ids"],
+    cells = {str(n): d[f"cell_field_{i}"] for i, n in enumerate(d.get("cell_field_names", []))}
+    return TetMesh(d["points"], d["tets"].astype(np.int64), fields, cells, cell_ids=d["cell_ids"],
                    reoriented=int(d["meta"][0]), dropped=int(d["meta"][1]), source=str(d["source"]))
 
 

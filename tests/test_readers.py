@@ -154,12 +154,16 @@ def test_mixed_hex_and_wedge_neighbours_conform(tmp_path):
     assert len(mesh.nonmanifold_faces()) == 0
 
 
-def test_cell_data_becomes_point_field(tmp_path):
+def test_cell_data_stays_per_cell(tmp_path):
     pts, tets, _ = tet_grid(2)
     path = tmp_path / "c.vtu"
-    meshio.write(str(path), meshio.Mesh(pts, [("tetra", tets)], cell_data={"c": [np.full(len(tets), 7.0)]}))
+    vals = np.arange(len(tets), dtype=float)
+    meshio.write(str(path), meshio.Mesh(pts, [("tetra", tets)], cell_data={"c": [vals]}))
     mesh = read_mesh(path)
-    assert np.allclose(mesh.point_data["c"], 7.0)
+    assert "c" not in mesh.point_data and np.array_equal(mesh.cell_data["c"][np.argsort(mesh.cell_ids)], vals)
+    # interpolated to the points on request: a constant stays constant
+    meshio.write(str(path), meshio.Mesh(pts, [("tetra", tets)], cell_data={"c": [np.full(len(tets), 7.0)]}))
+    assert np.allclose(read_mesh(path).point_values("c"), 7.0)
 
 
 def test_writers_round_trip(tmp_path):

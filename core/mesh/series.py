@@ -124,7 +124,6 @@ def numbered_siblings(path: Path, allow_gaps: bool = False) -> list:
     found = []
     for entry in os.scandir(path.parent if str(path.parent) else "."):
         mm = rx.match(entry.name)
-        # the prefix must not end in a digit that belongs to the number (name1_2 vs name12)
         if mm and entry.is_file():
             found.append((int(mm.group(1)), mm.group(1), path.parent / entry.name))
     if not found:
@@ -231,7 +230,7 @@ class Series:
         geo = self._geometry.get(key)
         if geo is None:
             geo = self._geometry[key] = mesh.with_fields(source=mesh.source)
-            # with_fields carries the cached hash; the geometry mesh holds no fields
+            geo.volumes, geo.bounds  # computed once here, so that every step mesh shares them
         out = geo.with_fields(mesh.point_data, mesh.cell_data, source=mesh.source)
         if i not in self.info:
             self.info[i] = StepInfo(key, mesh.n_points, mesh.n_tets,
