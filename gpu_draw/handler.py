@@ -52,9 +52,9 @@ def draw_entry(entry, view, proj, perspective, model, depth_test="LESS_EQUAL", o
     if entry.renderer is None:
         entry.renderer = VolumeRenderer()
     r = entry.renderer
-    data_key = (id(src.mesh), src.field, src.version, id(src.real_mask))
+    data_key = (id(src.mesh), src.field, src.version, id(src.real_mask), src.interpolate_cells)
     if entry.data_key != data_key:
-        r.set_mesh(src.mesh, src.field, real_mask=src.real_mask)
+        r.set_mesh(src.mesh, src.field, real_mask=src.real_mask, interpolate_cells=src.interpolate_cells)
         entry.data_key = data_key
         entry.sort_key = None
     table = src.table()

@@ -28,7 +28,8 @@ class VolumeSource:
     light:   dict of renderer.DEFAULT_LIGHT keys (ambient, diffuse, specular, exponent,
              headlight, direction)
     enabled: drawn only while True; a draw error sets it to False
-    version: bump it whenever mesh, field or sort change (forces a re-sort and re-upload)
+    version: bump it whenever the geometry or the sort changes (forces a re-sort); a new
+             mesh object or field only re-uploads the data
     real_mask: optional (m,) bool, False for imaginary tets
     max_tets_navigating: while the view moves, draw at most this many tets (an evenly
              strided subset of the sorted order); the full mesh is drawn once the view
@@ -44,6 +45,7 @@ class VolumeSource:
     version: int = 0
     real_mask: np.ndarray | None = None
     max_tets_navigating: int = 0
+    interpolate_cells: bool = False  # a cell field: interpolated to the points, not constant per tet
     error: str = ""  # set by the handler when drawing failed
 
 

@@ -1,9 +1,9 @@
 """Blender operators, properties and panels (everything here may import bpy)."""
 from . import (cells_op, convexify_op, export_op, import_mesh, panels, preferences, properties,
-               render_op, samples_op, tf_ops, volume_source)
+               render_op, samples_op, series, tf_ops, volume_source)
 
 _MODULES = (preferences, properties, import_mesh, convexify_op, cells_op, export_op, tf_ops,
-            render_op, samples_op, volume_source, panels)
+            render_op, samples_op, volume_source, panels, series)
 
 
 def register():

@@ -6,7 +6,7 @@ import warnings
 
 import bpy
 import numpy as np
-from bpy.props import CollectionProperty, StringProperty
+from bpy.props import BoolProperty, CollectionProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..core.errors import MeshError
@@ -14,7 +14,7 @@ from ..core.mesh.readers import SUPPORTED_EXTENSIONS, MeshWarning, read_mesh
 from . import storage
 from .safety import reported
 
-GLOB = ";".join(f"*{e}" for e in SUPPORTED_EXTENSIONS)
+GLOB = ";".join(f"*{e}" for e in SUPPORTED_EXTENSIONS + (".pvd", ".series"))
 
 
 def surface_mesh(name: str, mesh) -> bpy.types.Mesh:
@@ -32,6 +32,7 @@ def surface_mesh(name: str, mesh) -> bpy.types.Mesh:
     for fname, values in mesh.point_data.items():
         attr = me.attributes.new(name=fname[:63], type="FLOAT", domain="POINT")
         attr.data.foreach_set("value", values[used].astype(np.float32))
+    _cell_attributes(me, mesh)
     me.update(calc_edges=True)
     me.validate(clean_customdata=False)
     return me
@@ -49,8 +50,8 @@ def create_object(context, mesh, name: str, field: str | None = None) -> bpy.typ
     prefs = preferences.get(context)
     if prefs is not None:  # new objects start from the add-on's defaults
         s.candidates, s.table_resolution = prefs.candidates, prefs.table_resolution
-    if mesh.point_data:
-        s.field = field if field in mesh.point_data else next(iter(mesh.point_data))
+    if mesh.field_names:
+        s.field = field if field in mesh.field_names else mesh.field_names[0]
         lo, hi = mesh.field_range(s.field)
         s.range_min, s.range_max = lo, hi if hi > lo else lo + 1.0
     diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
@@ -78,6 +79,11 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
     files: CollectionProperty(type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
     directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
     field: StringProperty(name="Scalar field", description="Point field shown by the volume (empty: the first field in the file)", default="")
+    sequence: BoolProperty(name="Sequence", description="Import the numbered files next to this one (name_0001.vtu, name.0002.vtk, ...) as one time series; .pvd and .series files always are", default=False)
+    series_storage: EnumProperty(name="Series data", description="Where the .blend finds the steps of a series",
+                                 items=[("PACKED", "Pack into .blend", "Copy every step into the .blend: self-contained, renders on any machine"),
+                                        ("RELATIVE", "Relative paths", "Keep the step files next to the .blend and read them when needed (small .blend)")],
+                                 default="PACKED")
 
     @reported
     def execute(self, context):
@@ -89,6 +95,11 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
             step = 100 / max(len(paths), 1)
             for k, path in enumerate(paths):
                 wm.progress_update(int(k * step))  # reading takes most of a file's time
+                if _wants_series(self, path):
+                    ob = _import_series(self, context, path)
+                    if ob is not None:
+                        imported.append(ob)
+                    continue
                 try:
                     with warnings.catch_warnings(record=True) as caught:
                         warnings.simplefilter("always", MeshWarning)
@@ -121,11 +132,40 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
         return {"FINISHED"}
 
 
+def _wants_series(op, path) -> bool:
+    from ..core.mesh.series import is_series_file
+
+    return bool(op.sequence) or is_series_file(path)
+
+
+def _import_series(op, context, path):
+    """One object for the whole series (operators/series.py); errors as reports."""
+    from ..core.mesh.series import SeriesCancelled
+    from .series import import_series
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MeshWarning)
+            return import_series(op, context, path, bool(op.sequence), op.series_storage == "PACKED", op.field or None)
+    except (MeshError, SeriesCancelled) as e:
+        op.report({"ERROR"}, str(e))
+    except Exception as e:  # never a traceback in the UI
+        op.report({"ERROR"}, f"{path}: could not import the series: {type(e).__name__}: {e}")
+    return None
+
+
+def _cell_attributes(me, mesh):
+    """Cell fields on the boundary faces (each face shows its tet's value)."""
+    for fname, values in mesh.cell_data.items():
+        attr = me.attributes.new(name=fname[:63], type="FLOAT", domain="FACE")
+        attr.data.foreach_set("value", values[mesh.boundary_tet].astype(np.float32))
+
+
 class IO_FH_tetra(bpy.types.FileHandler):
     bl_idname = "IO_FH_tetra"
     bl_label = "Tetrahedral Mesh"
     bl_import_operator = "import_mesh.tetra"
-    bl_file_extensions = ";".join(SUPPORTED_EXTENSIONS)
+    bl_file_extensions = ";".join(SUPPORTED_EXTENSIONS + (".pvd", ".series"))
 
     @classmethod
     def poll_drop(cls, context):

@@ -39,6 +39,8 @@ class VIEW3D_PT_tetra(TetraPanel, bpy.types.Panel):
         col.label(text=f"{mesh.n_tets:,} tets, {mesh.n_points:,} points", icon="MESH_ICOSPHERE")
         col.label(text=f"{len(mesh.boundary_faces):,} boundary faces")
         layout.prop(s, "field")
+        if s.field in mesh.cell_data:
+            layout.prop(s, "interpolate_cells")
 
 
 class VIEW3D_PT_tetra_convexify(TetraSubPanel, bpy.types.Panel):

@@ -13,8 +13,8 @@ _field_items_keepalive = []  # Blender needs dynamic enum strings kept reference
 def _field_items(self, context):
     me = self.id_data.data if self.id_data else None
     mesh = storage.load_mesh(me) if me is not None else None
-    names = list(mesh.point_data) if mesh is not None else []
-    items = [(n, n, f"Colour and opacity follow the point field {n!r}") for n in names]
+    names = mesh.field_names if mesh is not None else []
+    items = [(n, n, f"Colour and opacity follow the {'cell' if n in mesh.cell_data else 'point'} field {n!r}") for n in names]
     if not items:
         items = [("NONE", "(no field)", "This mesh has no point scalar field")]
     _field_items_keepalive[:] = items
@@ -58,6 +58,7 @@ TF_PRESETS = [
 class TetraSettings(bpy.types.PropertyGroup):
     is_tetra: BoolProperty(name="Tetrahedral", description="This object holds a tetrahedral mesh", default=False)
     field: EnumProperty(name="Field", description="Point scalar field that the volume shows", items=_field_items, update=_tag_redraw)
+    interpolate_cells: BoolProperty(name="Interpolate cells", description="Show a cell field interpolated to the points (smooth) instead of constant in each tet", default=False, update=_tag_redraw)
     # convexification
     exterior: EnumProperty(
         name="Exterior", description="Space filled with imaginary cells so that the mesh becomes convex",

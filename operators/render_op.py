@@ -50,9 +50,9 @@ def world_mesh(mesh, matrix):
 def render_object(ob, camera):
     """(H, W, 4) premultiplied linear RGBA of the object's volume seen by ``camera``."""
     from ..gpu_draw.offscreen import render_offscreen
-    from .volume_source import object_field, object_light, object_sort, object_table
+    from .volume_source import display_mesh, object_field, object_light, object_sort, object_table
 
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)
     m = np.array(ob.matrix_world, dtype=np.float64)
     inv = np.linalg.inv(m)
     if camera.orthographic:
@@ -65,7 +65,7 @@ def render_object(ob, camera):
         d = m[:3, :3] @ np.asarray(light["direction"], float)
         light["direction"] = tuple(d / np.linalg.norm(d))
     return render_offscreen(world_mesh(mesh, m), camera, object_table(ob), res.order, res.group_spans,
-                            light=light, field=object_field(ob, mesh))
+                            light=light, field=object_field(ob, mesh), interpolate_cells=bool(ob.tetra.interpolate_cells))
 
 
 class TETRA_OT_render_image(NeedsActiveTetra, bpy.types.Operator):

@@ -90,8 +90,10 @@ class TETRA_OT_fit_range(bpy.types.Operator):
     @reported
     def execute(self, context):
         ob = active_tetra(context)
-        mesh = storage.load_mesh(ob.data)
-        if ob.tetra.field not in mesh.point_data:
+        from .volume_source import display_mesh
+
+        mesh = display_mesh(ob)  # a series: the step shown (Fit to Series takes every step)
+        if ob.tetra.field not in mesh.field_names:
             self.report({"ERROR"}, f"{ob.name} has no field {ob.tetra.field!r}")
             return {"CANCELLED"}
         lo, hi = mesh.field_range(ob.tetra.field)

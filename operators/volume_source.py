@@ -23,9 +23,30 @@ def object_light(ob) -> dict:
 
 def object_field(ob, mesh):
     f = ob.tetra.field
-    if f in mesh.point_data:
+    names = mesh.field_names
+    if f in names:
         return f
-    return next(iter(mesh.point_data), None)
+    return names[0] if names else None
+
+
+def display_mesh(ob):
+    """The mesh the object shows: the current step of a series, else the stored mesh."""
+    from .series import current_mesh, is_series
+
+    if is_series(ob):
+        m = current_mesh(ob)
+        if m is not None:
+            return m
+    return storage.load_mesh(ob.data)
+
+
+def data_range(ob, mesh, field):
+    """The field's range over everything the object can show (a whole series)."""
+    from .series import series_range
+
+    r = series_range(ob, field)
+    lo, hi = mesh.field_range(field)
+    return (min(lo, r[0]), max(hi, r[1])) if r else (lo, hi)
 
 
 def object_ref_length(ob, mesh) -> float:
@@ -40,13 +61,14 @@ def object_table(ob):
     from ..core.optics.preintegrate import preintegrate
     from .tf_ops import object_transfer_function
 
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)
     tf = object_transfer_function(ob)
     field = object_field(ob, mesh)
     if field is not None:
         # The GPU clamps s_f and s_b separately to the table's range: a table narrower than
-        # the data would bend segments that cross its ends. Same function, wider domain.
-        tf = tf.extended(*mesh.field_range(field))
+        # the data would bend segments that cross its ends. Same function, wider domain
+        # (over a whole series, so that scrubbing does not rebuild the table).
+        tf = tf.extended(*data_range(ob, mesh, field))
     res = int(ob.tetra.table_resolution)
     ref = object_ref_length(ob, mesh)
     key = ("table", res, round(ref, 12), tuple(np.round(tf.points.ravel(), 9)), tf.range, tf.density_scale)
@@ -100,7 +122,7 @@ def make_source(ob):
     from ..gpu_draw.registry import VolumeSource
 
     name = ob.name
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)
 
     def sort(eye4):
         e = np.asarray(eye4, dtype=np.float64)
@@ -113,10 +135,12 @@ def make_source(ob):
 
     prefs = preferences.get()
     limit = int(prefs.max_tets_navigating) if prefs is not None else 0
-    version = hash((int(ob.data.get(storage.VERSION_KEY, 0)), ob.data.session_uid, ob.tetra.field, ob.tetra.sort_method))
+    # The order depends on the geometry and the method only: a new field or series step
+    # re-uploads the field (the mesh or field differs) without a re-sort.
+    version = hash((int(ob.data.get(storage.VERSION_KEY, 0)), ob.data.session_uid, ob.tetra.sort_method))
     return VolumeSource(mesh=mesh, field=object_field(ob, mesh), table=lambda: object_table(bpy.data.objects.get(name)),
                         sort=sort, light=object_light(ob), enabled=True, version=version,
-                        max_tets_navigating=limit)
+                        max_tets_navigating=limit, interpolate_cells=bool(ob.tetra.interpolate_cells))
 
 
 def _redraw_views():

@@ -391,30 +391,46 @@ def _unnpz(blob) -> dict:
         return {k: z[k] for k in z.files}
 
 
+def series_meta(series: Series) -> str:
+    """JSON text describing the steps (times and files) of ``series``."""
+    return json.dumps({"source": series.source, "steps": [{"time": s.time, "file": str(s.path)} for s in series.steps]})
+
+
 def pack_series(series: Series, progress=None, cancel=None) -> dict:
     """A self-contained copy of ``series`` as bytes: {"meta": JSON text, "geometry": {hash:
-    npz bytes}, "steps": [npz bytes per step]}; each distinct mesh is stored once. Steps
-    are read one at a time (``progress``/``cancel`` as in ``Series.scan``)."""
+    npz bytes}, "steps": [npz bytes per step]}; each distinct mesh is stored once."""
     geometry, steps = {}, []
+    for kind, key, blob in iter_packed(series, progress, cancel):
+        if kind == "geometry":
+            geometry[key] = blob
+        else:
+            steps.append(blob)
+    return {"meta": series_meta(series), "geometry": geometry, "steps": steps}
+
+
+def iter_packed(series: Series, progress=None, cancel=None):
+    """Yield ("geometry", hash, npz bytes) for each distinct mesh (before its first step) and
+    ("step", index, npz bytes) per step, reading one step at a time (``progress`` and
+    ``cancel`` as in ``Series.scan``), so that a caller can store each blob and drop it."""
+    seen = set()
     n = len(series)
     for i in range(n):
         if cancel is not None and cancel():
             raise SeriesCancelled(f"cancelled after {i} of {n} steps")
         m = series.step_mesh(i)
         key = series.geometry_key(i)
-        if key not in geometry:
-            geometry[key] = _npz({"points": m.points, "tets": m.tets, "cell_ids": m.cell_ids,
-                                  "meta": np.array([m.reoriented, m.dropped], dtype=np.int64)})
+        if key not in seen:
+            seen.add(key)
+            yield "geometry", key, _npz({"points": m.points, "tets": m.tets, "cell_ids": m.cell_ids,
+                                         "meta": np.array([m.reoriented, m.dropped], dtype=np.int64)})
         arrays = {"geometry": np.array(key)}
         for kind, data in (("p", m.point_data), ("c", m.cell_data)):
             arrays[f"{kind}_names"] = np.array(list(data), dtype=str)
             for k, v in enumerate(data.values()):
                 arrays[f"{kind}_{k}"] = v
-        steps.append(_npz(arrays))
+        yield "step", i, _npz(arrays)
         if progress is not None:
             progress(i + 1, n)
-    meta = {"source": series.source, "steps": [{"time": s.time, "file": str(s.path)} for s in series.steps]}
-    return {"meta": json.dumps(meta), "geometry": geometry, "steps": steps}
 
 
 def packed_series(meta: str, geometry: dict, steps, cache_steps: int = 2) -> Series:
