@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from blender_harness import blender_zip, run_in_blender  # noqa: F401  (session fixture)
-from tetra_convexify.core.image_io import read_image
 from tetra_convexify.sample_scenes.gen_series import write_series
 
 pytestmark = pytest.mark.blender
@@ -24,7 +23,7 @@ SIZE = 64
 IMPORT = r'''
 import json, sys
 from mathutils import Vector
-pvd, blend, storage_mode, field = ARGS
+pvd, blend, storage_mode, field = ARGS[:4]
 bpy.ops.wm.read_homefile(use_empty=True)
 bpy.context.scene.frame_start = 1
 bpy.ops.import_mesh.tetra(filepath=pvd, series_storage=storage_mode, field=field)
@@ -81,6 +80,18 @@ for f in (1, 2, 3):
 report({"eye": cam.eye.tolist(), "target": (cam.eye + cam.forward).tolist(), "up": cam.up.tolist(),
         "fov": cam.fov_deg, "shown": shown, "field": ob.tetra.field})
 '''
+
+
+def read_image(path):
+    """The PNG's stored 8-bit values (sRGB, straight alpha) scaled to [0, 1]."""
+    import OpenImageIO as oiio
+
+    cfg = oiio.ImageSpec()
+    cfg.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(path), cfg)
+    pix = np.asarray(inp.read_image(0, 0, 0, inp.spec().nchannels, "uint8"), float) / 255
+    inp.close()
+    return pix
 
 
 def _cli(*args):
