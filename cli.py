@@ -31,6 +31,8 @@ def _mesh(path, field=None):
 
 
 def cmd_info(args):
+    if _series_wanted(args):
+        return cmd_info_series(args)
     mesh = _mesh(args.mesh)
     return {
         "file": str(args.mesh),
@@ -42,6 +44,7 @@ def cmd_info(args):
         "hull_volume": mesh.hull_volume,
         "bounds": mesh.bounds.tolist(),
         "fields": {k: list(mesh.field_range(k)) for k in mesh.point_data},
+        "cell_fields": {k: list(mesh.field_range(k)) for k in mesh.cell_data},
         "dropped": mesh.dropped,
         "reoriented": mesh.reoriented,
     }
@@ -159,11 +162,13 @@ def cmd_render(args):
         raise UsageError(f"--out {args.out}: the image must end in .png or .exr")
     if min(args.size) < 1:
         raise UsageError("--size needs positive width and height")
+    if _series_wanted(args):
+        return cmd_render_series(args)
 
     mesh = _mesh(args.mesh, field=args.field)
-    field = args.field or next(iter(mesh.point_data), None)
+    field = args.field or next(iter(mesh.field_names), None)
     if field is None:
-        raise UsageError(f"{args.mesh}: the mesh has no point scalar field to render")
+        raise UsageError(f"{args.mesh}: the mesh has no scalar field to render")
     lo, hi = mesh.field_range(field)
     if not hi > lo:
         hi = lo + 1.0
@@ -237,14 +242,142 @@ def cmd_batch(args):
     return None
 
 
+# ---- time series ---------------------------------------------------------------------------
+
+def _series_args(sub, render=False):
+    sub.add_argument("--sequence", action="store_true",
+                     help="treat MESH as one file of a numbered series (name_0001.vtu ...); .pvd and .series always are")
+    if render:
+        sub.add_argument("--frames", nargs=2, type=int, metavar=("A", "B"),
+                         help="render steps A..B (0-based, inclusive) of the series; --out may hold #### for the step")
+        sub.add_argument("--range", choices=["series", "step"], default="series",
+                         help="transfer-function range of a preset: over the whole series (default) or per step")
+
+
+def _series_wanted(args) -> bool:
+    from .core.mesh.series import is_series_file
+
+    return is_series_file(args.mesh) or bool(getattr(args, "sequence", False)) or getattr(args, "frames", None) is not None
+
+
+def _open_series(args):
+    from .core.mesh.series import Series
+
+    return Series.open(args.mesh, sequence=True, strict_points=False)
+
+
+def cmd_info_series(args):
+    s = _open_series(args)
+    summary = s.scan()
+    first = s.step_mesh(0)
+    summary["fields"] = {n: {"kind": "cell" if n in first.cell_data else "point", "range": list(s.field_range(n))}
+                         for n in first.field_names}
+    summary["file"] = str(args.mesh)
+    return summary
+
+
+def _frame_path(pattern: str, k: int) -> str:
+    """Blender's convention: the run of '#' is the zero-padded step number."""
+    import re
+
+    m = list(re.finditer(r"#+", pattern))
+    if not m:
+        root, ext = os.path.splitext(pattern)
+        return f"{root}_{k:04d}{ext}"
+    g = m[-1]
+    return pattern[: g.start()] + str(k).zfill(len(g.group())) + pattern[g.end():]
+
+
+def cmd_render_series(args):
+    """Render steps A..B with one camera (from the first step); steps that share a mesh share
+    one convexification and one order."""
+    import time
+
+    from .core.optics.lighting import Light
+    from .core.optics.transfer import PRESETS, load_transfer_function, suggest_density_scale
+    from .core.image_io import write_image
+
+    s = _open_series(args)
+    a, b = args.frames if args.frames is not None else (0, len(s) - 1)
+    if not (0 <= a <= b < len(s)):
+        raise UsageError(f"--frames {a} {b}: the series has steps 0..{len(s) - 1}")
+    first = s.step_mesh(a)
+    field = args.field or next(iter(first.field_names), None)
+    if field is None:
+        raise UsageError(f"{args.mesh}: the series has no scalar field to render")
+    if field not in first.field_names:
+        raise UsageError(f"--field {field}: not in the series (fields: {', '.join(first.field_names)})")
+    series_lo, series_hi = s.field_range(field, range(a, b + 1))
+    camera = _camera(first, args)
+    light = Light.preset(args.light)
+    density = args.density_scale * (suggest_density_scale(first.bounds) if args.tf in PRESETS else 1.0)
+    orders, convexified, frames = {}, 0, []
+    for k in range(a, b + 1):
+        mesh = s.step_mesh(k)
+        lo, hi = mesh.field_range(field) if args.range == "step" else (series_lo, series_hi)
+        hi = hi if hi > lo else lo + 1.0
+        try:
+            tf = load_transfer_function(args.tf, lo, hi)
+        except (ValueError, OSError) as e:
+            raise UsageError(f"--tf {args.tf}: {e}") from None
+        t0 = time.perf_counter()
+        order = spans = None
+        sort_ms = None
+        if args.method != "exact":
+            key = s.geometry_key(k)
+            if key not in orders:  # once per distinct mesh: the camera does not move
+                from .core.visibility.sort import sort_view
+                from .core.visibility.sortgraph import build_sort_graph
+
+                geo = s.geometry(k)
+                conv = _convexification(geo, args) if args.method == "convex" else None
+                convexified += conv is not None
+                graph = build_sort_graph(geo, conv) if args.method != "centroid" else None
+                eye, direction = (None, camera.direction) if camera.orthographic else (camera.eye, None)
+                t = time.perf_counter()
+                res = sort_view(args.method, geo, graph, eye=eye, direction=direction)
+                sort_ms = 1000 * (time.perf_counter() - t)
+                orders[key] = (res.order, res.group_spans)
+            order, spans = orders[key]
+        if args.engine == "gpu":
+            if order is None:
+                raise UsageError("--engine gpu draws cells in a sorted order: use --method convex, nc or centroid")
+            import bpy  # noqa: F401
+
+            from .core.cpu_render.compositor import table_for
+            from .core.optics.preintegrate import default_ref_length
+            from .gpu_draw.offscreen import render_offscreen
+
+            table = table_for(tf.extended(*mesh.field_range(field)), default_ref_length(mesh.points, mesh.tets), density)
+            rgba = render_offscreen(mesh, camera, table, order, spans, light=light, field=field)
+        else:
+            from .core.cpu_render.compositor import render_image
+
+            if order is None:
+                rgba = render_image(mesh, camera, tf, "exact", light=light, density_scale=density, field=field)
+            else:
+                rgba = render_image(mesh, camera, tf, "order", order=order, group_spans=spans, light=light,
+                                    density_scale=density, field=field)
+        out = _frame_path(str(args.out), k)
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+        write_image(out, rgba)
+        frames.append({"step": k, "time": s.steps[k].time, "file": str(s.steps[k].path), "out": out,
+                       "range": [lo, hi], "sort_ms": sort_ms, "seconds": time.perf_counter() - t0,
+                       "coverage": float((rgba[..., 3] > 1.0 / 255).mean())})
+    return {"series": str(args.mesh), "field": field, "method": args.method, "engine": args.engine,
+            "size": list(args.size), "steps": len(s), "frames": frames, "meshes_sorted": len(orders),
+            "convexifications": convexified}
+
+
 COMMANDS = {"info": cmd_info, "convexify": cmd_convexify, "sort": cmd_sort, "render": cmd_render, "batch": cmd_batch}
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="./run cli", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("info", help="mesh statistics as JSON")
+    s = sub.add_parser("info", help="mesh statistics as JSON (a series: its steps, times and fields)")
     s.add_argument("mesh")
+    _series_args(s)
     s = sub.add_parser("convexify", help="split the exterior into imaginary convex cells; stats as JSON")
     s.add_argument("mesh")
     _convex_args(s)
@@ -269,6 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--light", choices=["none", "ambient", "diffuse", "specular"], default="none")
     s.add_argument("--field", help="point field (default: the first)")
     s.add_argument("--engine", choices=["cpu", "gpu"], default="cpu")
+    _series_args(s, render=True)
     _convex_args(s)
     s = sub.add_parser("batch", help="tools/batch.py in Blender: convexify a folder, export, turntable frames, report")
     s.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of tools/batch.py (--input DIR --output DIR ...)")
