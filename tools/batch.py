@@ -18,7 +18,7 @@ import time
 import bpy
 from mathutils import Vector
 
-EXTENSIONS = (".vtu", ".vtk", ".msh", ".mesh", ".node", ".off")
+EXTENSIONS = (".vtu", ".vtk", ".msh", ".mesh", ".node", ".off", ".pvd", ".series")
 
 
 def addon_module() -> str:
@@ -87,7 +87,11 @@ def process(path, args, addon):
     s.render_width, s.render_height = args.size
     frames = []
     exts = {"png": [".png"], "exr": [".exr"], "both": [".png", ".exr"]}[args.format]
-    for k in range(args.frames):
+    series = sys.modules[addon + ".operators.series"]
+    if series.is_series(ob):  # a time series: every step from the first turntable view
+        frames = series_frames(ob, mesh, args, exts, name, vs)
+        entry["steps"] = int(ob.tetra_series.n_steps)
+    for k in range(0 if series.is_series(ob) else args.frames):
         turntable_camera(mesh, 360.0 * k / args.frames)
         t = time.perf_counter()
         files = []
@@ -101,6 +105,26 @@ def process(path, args, addon):
     entry["frames"] = frames
     bpy.data.objects.remove(ob)
     return entry
+
+
+def series_frames(ob, mesh, args, exts, name, vs):
+    """One image per step of a series object (the scene frame picks the step)."""
+    turntable_camera(mesh, 0.0)
+    scene = bpy.context.scene
+    ss = ob.tetra_series
+    frames = []
+    for k in range(ss.n_steps):
+        scene.frame_set(int(ss.start_frame + round(k * ss.frame_step)))
+        t = time.perf_counter()
+        files = []
+        for ext in exts:
+            f = os.path.join(args.output, f"{name}_step{k:04d}{ext}")
+            bpy.ops.tetra.render_image(filepath=f)
+            files.append(f)
+        info = vs.last_sort_info(ob) or {}
+        frames.append({"step": k, "shown": int(ss.current_step), "files": files, "seconds": time.perf_counter() - t,
+                       "sort_ms": info.get("sort_ms"), "cyclic_groups": info.get("cyclic_groups")})
+    return frames
 
 
 def main(argv):
