@@ -52,11 +52,15 @@ def draw_entry(entry, view, proj, perspective, model, depth_test="LESS_EQUAL", o
     if entry.renderer is None:
         entry.renderer = VolumeRenderer()
     r = entry.renderer
-    data_key = (id(src.mesh), src.field, src.version, id(src.real_mask), src.interpolate_cells)
+    # The order depends on the geometry only: another field or series step on the same
+    # points and tets (shared arrays, same version) is re-packed but not re-sorted.
+    geometry = (id(src.mesh.points), id(src.mesh.tets), src.version, id(src.real_mask))
+    data_key = (id(src.mesh), src.field, src.interpolate_cells, geometry)
     if entry.data_key != data_key:
         r.set_mesh(src.mesh, src.field, real_mask=src.real_mask, interpolate_cells=src.interpolate_cells)
+        if entry.data_key is None or entry.data_key[-1] != geometry:
+            entry.sort_key = None
         entry.data_key = data_key
-        entry.sort_key = None
     table = src.table()
     if table is not entry.table_obj:
         r.set_tables(table)

@@ -65,12 +65,24 @@ def affine_fit(points: np.ndarray, tets: np.ndarray, values: np.ndarray, grad_la
     return jac, c
 
 
+def tet_geometry(mesh: TetMesh, origin: np.ndarray) -> dict:
+    """What ``pack_tets`` needs of the geometry alone (computed once per mesh, reused for
+    every field and series step): face planes (m, 4, 4) and barycentric gradients (m, 4, 3)
+    in coordinates relative to ``origin``."""
+    pts = mesh.points - origin
+    nrm, p0 = _face_normals(pts, mesh.tets)
+    n = nrm / np.linalg.norm(nrm, axis=2, keepdims=True)
+    planes = np.concatenate([n, np.einsum("mfi,mfi->mf", n, p0)[..., None]], axis=2)
+    return {"points": pts, "planes": planes.astype(np.float32), "grad_lambda": barycentric_gradients(pts, mesh.tets, nrm)}
+
+
 def pack_tets(mesh: TetMesh, values: np.ndarray | None, gradients: np.ndarray, origin: np.ndarray,
-              cell_values: np.ndarray | None = None) -> np.ndarray:
+              cell_values: np.ndarray | None = None, geometry: dict | None = None) -> np.ndarray:
     """(rows, TEXTURE_WIDTH, 4) float32 texel image with TEXELS_PER_TET texels per tet.
 
     ``values`` (n,) per point, or ``cell_values`` (m,) per tet: a cell value is the affine
-    field g = 0, c = value, so the shader's front and back scalars are equal."""
+    field g = 0, c = value, so the shader's front and back scalars are equal. ``geometry``:
+    ``tet_geometry(mesh, origin)``, when already known."""
     if cell_values is not None:
         cell_values = np.asarray(cell_values, dtype=np.float64)
         if cell_values.shape != (mesh.n_tets,):
@@ -80,18 +92,16 @@ def pack_tets(mesh: TetMesh, values: np.ndarray | None, gradients: np.ndarray, o
         raise ValueError(
             f"field has {len(values)} values and gradients {gradients.shape}, mesh has {mesh.n_points} points"
         )
-    pts = mesh.points - origin
+    geo = tet_geometry(mesh, origin) if geometry is None else geometry
+    pts, gl = geo["points"], geo["grad_lambda"]
     tets = mesh.tets
-    out = np.zeros((mesh.n_tets, TEXELS_PER_TET, 4), dtype=np.float32)
-    nrm, p0 = _face_normals(pts, tets)
-    n = nrm / np.linalg.norm(nrm, axis=2, keepdims=True)
-    out[:, 0:4, :3] = n
-    out[:, 0:4, 3] = np.einsum("mfi,mfi->mf", n, p0)
-    gl = barycentric_gradients(pts, tets, nrm)
+    out = np.empty((mesh.n_tets, TEXELS_PER_TET, 4), dtype=np.float32)
+    out[:, 0:4] = geo["planes"]
     if cell_values is None:
         g, c = affine_fit(pts, tets, values, gl)
         out[:, 4, :3], out[:, 4, 3] = g, c
     else:
+        out[:, 4, :3] = 0.0
         out[:, 4, 3] = cell_values
     jac, b = affine_fit(pts, tets, gradients, gl)
     out[:, 5:8, :3], out[:, 5:8, 3] = jac, b

@@ -109,18 +109,26 @@ class VolumeRenderer:
 
             values = cell_to_points(mesh.tets, mesh.volumes, np.asarray(cell_values, float), mesh.n_points)
         values = np.asarray(values, dtype=np.float64)
+        origin = mesh.bounds.mean(axis=0)
+        # Planes and barycentric gradients depend on the geometry only: kept across fields
+        # and series steps that share the points and tets arrays (held here, so ids stay valid).
+        gkey = (id(mesh.points), id(mesh.tets), tuple(origin))
+        if getattr(self, "_geometry", (None,))[0] != gkey:
+            self._geometry = (gkey, packing.tet_geometry(mesh, origin), (mesh.points, mesh.tets))
+        geometry = self._geometry[1]
         if gradients is None:  # the reference renderer's gradients (unit, volume-weighted)
             from ..core.mesh.gradients import vertex_gradients
 
-            gradients = vertex_gradients(mesh.points, mesh.tets, values, mesh.volumes)
+            gradients = vertex_gradients(mesh.points, mesh.tets, values, mesh.volumes,
+                                         grad_lambda=geometry["grad_lambda"])
         self.real = np.ones(mesh.n_tets, bool) if real_mask is None else np.asarray(real_mask, bool)
         if self.real.shape != (mesh.n_tets,):
             raise ValueError(f"real_mask has shape {self.real.shape}, expected ({mesh.n_tets},)")
         self.all_real = bool(self.real.all())
-        self.origin = mesh.bounds.mean(axis=0)
+        self.origin = origin
         self.mesh = mesh
         self._static = dict(
-            tet_data=packing.pack_tets(mesh, values, np.asarray(gradients, float), self.origin, cell_values),
+            tet_data=packing.pack_tets(mesh, values, np.asarray(gradients, float), self.origin, cell_values, geometry),
             tet_verts=packing.tet_vertex_texels(mesh),
             points=packing.point_texels(mesh, self.origin),
         )

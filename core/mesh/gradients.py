@@ -26,9 +26,14 @@ def tet_gradients(points: np.ndarray, tets: np.ndarray, values: np.ndarray) -> n
 
 
 def vertex_gradients(points: np.ndarray, tets: np.ndarray, values: np.ndarray, volumes: np.ndarray | None = None,
-                     normalise: bool = True) -> np.ndarray:
-    """(n, 3) volume-weighted average of incident tet gradients, unit length if ``normalise``."""
-    g = tet_gradients(points, tets, values)
+                     normalise: bool = True, grad_lambda: np.ndarray | None = None) -> np.ndarray:
+    """(n, 3) volume-weighted average of incident tet gradients, unit length if ``normalise``.
+    ``grad_lambda`` (m, 4, 3), the gradients of the barycentric coordinates, if known, gives
+    the tet gradients as sum_i v_i grad(lambda_i) instead of a solve per tet."""
+    if grad_lambda is not None:
+        g = np.einsum("mi,mic->mc", values[tets], grad_lambda)
+    else:
+        g = tet_gradients(points, tets, values)
     if volumes is None:
         p = points[tets]
         volumes = np.abs(np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])) / 6
