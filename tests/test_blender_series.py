@@ -132,7 +132,26 @@ def test_packed_series_renders_frames_like_the_cli_without_sources(blender_zip, 
         assert np.percentile(err, 99) <= 4 / 255, (k, np.percentile(err, 99) * 255)
     # the three frames are three different steps
     assert np.abs(frames[0].astype(float) - frames[1].astype(float)).max() > 20 / 255
+    # the farm's per-frame script renders the same frames from the .blend alone
+    farm = run_in_blender(FARM, user_dir=tmp_path / "user",
+                          args=[blend, ROOT / "farm" / "render_frames.py", "--frames", "1", "3",
+                                "--out", str(out / "farm_####.png"), "--object", got["object"]])
+    assert farm["rc"] == 0
+    for k in (1, 2, 3):
+        assert np.array_equal(read_image(out / f"farm_{k:04d}.png"), frames[k - 1])
 
+
+FARM = r'''
+import runpy, sys
+bpy.ops.wm.open_mainfile(filepath=ARGS[0])
+sys.argv = ["blender", "--"] + ARGS[2:]
+try:
+    runpy.run_path(ARGS[1], run_name="__main__")
+    rc = 0
+except SystemExit as e:
+    rc = e.code
+report({"rc": rc})
+'''
 
 RELATIVE = r'''
 import sys

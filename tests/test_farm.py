@@ -23,6 +23,14 @@ import json, os, re, sys
 args = sys.argv[1:]
 log = {{"argv": args, "frames": []}}
 i, blend, out = 0, None, "//render/frame_####"
+
+def write(f, pattern):
+    path = re.sub(r"#+", lambda m: str(f).zfill(len(m.group())), pattern)
+    if path.startswith("//"):
+        path = os.path.join(os.path.dirname(blend), path[2:])
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    open(path, "w").write(blend)
+    log["frames"].append(f)
 while i < len(args):
     a = args[i]
     if a in ("-b", "--background"):
@@ -36,13 +44,16 @@ while i < len(args):
         for part in args[i + 1].split(","):
             lo, _, hi = part.partition("..")
             for f in range(int(lo), int(hi or lo) + 1):
-                path = re.sub(r"#+", lambda m: str(f).zfill(len(m.group())), out)
-                if path.startswith("//"):
-                    path = os.path.join(os.path.dirname(blend), path[2:])
-                os.makedirs(os.path.dirname(path), exist_ok=True)
-                open(path + ".png", "w").write(blend)
-                log["frames"].append(f)
+                write(f, out + ".png")
         i += 2
+    elif a in ("-P", "--python"):
+        assert blend and os.path.isfile(args[i + 1]), "script after the .blend, and present"
+        log["script"] = os.path.basename(args[i + 1])
+        rest = args[args.index("--") + 1:]
+        lo, hi = map(int, rest[rest.index("--frames") + 1: rest.index("--frames") + 3])
+        for f in range(lo, hi + 1):
+            write(f, rest[rest.index("--out") + 1])
+        break
     elif a.endswith(".blend"):
         assert os.path.isfile(a), a
         blend = a; i += 1
@@ -77,7 +88,7 @@ def test_flamenco_job_type_under_node():
     res = subprocess.run([NODE, "--test", str(FLAMENCO / "test" / "compile_job.test.js")], capture_output=True,
                          text=True, timeout=120)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-2000:]
-    assert "# fail 0" in res.stdout and "# pass 4" in res.stdout
+    assert "# fail 0" in res.stdout and "# pass 5" in res.stdout
 
 
 @pytest.mark.skipif(NODE is None, reason="node is not installed")
@@ -85,7 +96,8 @@ def test_flamenco_tasks_render_every_frame_once(fake_blender, tmp_path):
     exe, blend, log, env = fake_blender
     dump = tmp_path / "tasks.json"
     spec = {"blendfile": str(blend), "render_output_path": str(tmp_path / "out" / "frame_####"),
-            "frames": "1-23,30", "chunk_size": 8, "blender_exe": str(exe)}
+            "frames": "1-23,30", "chunk_size": 8, "blender_exe": str(exe),
+            "volume_script": str(ROOT / "farm" / "render_frames.py")}
     res = subprocess.run([NODE, "--test", str(FLAMENCO / "test" / "compile_job.test.js")], capture_output=True,
                          text=True, timeout=120, env=dict(env, TETRA_FLAMENCO_DUMP=str(dump), TETRA_FLAMENCO_JOB=json.dumps(spec)))
     assert res.returncode == 0, res.stdout[-3000:]
@@ -95,6 +107,7 @@ def test_flamenco_tasks_render_every_frame_once(fake_blender, tmp_path):
         subprocess.run(argv, check=True, env=env, timeout=60)
     frames = [f for r in _runs(log) for f in r["frames"]]
     assert sorted(frames) == list(range(1, 24)) + [30] and len(set(frames)) == len(frames)
+    assert all(r["script"] == "render_frames.py" for r in _runs(log))
     assert sorted(p.name for p in (tmp_path / "out").iterdir())[:2] == ["frame_0001.png", "frame_0002.png"]
 
 
@@ -103,9 +116,10 @@ def _slurm_task(env, task_id, **kw):
     return subprocess.run(["bash", str(SLURM / "render_array.sbatch")], capture_output=True, text=True, env=e, timeout=60)
 
 
-def test_slurm_array_tasks_render_their_chunks(fake_blender):
+@pytest.mark.parametrize("mode", ["scene", "volume"])
+def test_slurm_array_tasks_render_their_chunks(fake_blender, mode):
     exe, blend, log, env = fake_blender
-    job = dict(BLEND=blend, FRAME_START=5, FRAME_END=19, CHUNK=10)
+    job = dict(BLEND=blend, FRAME_START=5, FRAME_END=19, CHUNK=10, MODE=mode)
     for task in (0, 1):
         res = _slurm_task(env, task, **job)
         assert res.returncode == 0, res.stderr
@@ -116,6 +130,7 @@ def test_slurm_array_tasks_render_their_chunks(fake_blender):
     assert (blend.parent / "render" / "frame_0019.png").is_file()
     # a task past the end renders nothing; bad settings stop with a reason
     assert _slurm_task(env, 2, **job).returncode == 0 and len(_runs(log)) == 2
+    assert runs[0].get("script") == ("render_frames.py" if mode == "volume" else None)
     bad = _slurm_task(env, 0, **dict(job, CHUNK=0))
     assert bad.returncode == 2 and "CHUNK must be a positive integer" in bad.stderr
     missing = _slurm_task(env, 0, FRAME_START=1, FRAME_END=3)

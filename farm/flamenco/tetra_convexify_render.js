@@ -5,7 +5,9 @@
 // submit from Blender with the Flamenco add-on (job type "Tetra Convexify Render").
 //
 // The frame range is split into chunks of at most `chunk_size` consecutive frames; each chunk
-// is one task running `blender -b scene.blend -o OUTPUT -F FORMAT -f A..B` on a Worker.
+// is one task on a Worker: `blender -b scene.blend -P render_frames.py -- --frames A B --out
+// OUTPUT` (renderer "volume": the volumes through Render Volume to Image) or
+// `blender -b scene.blend -o OUTPUT -F FORMAT -f A..B` (renderer "scene": Blender's render).
 // A packed series travels inside the .blend (Series data: "Pack into .blend"); a series with
 // relative paths needs its step files next to the .blend on shared storage (or in the
 // Shaman checkout), exactly as the .blend saw them.
@@ -24,6 +26,11 @@ const JOB_TYPE = {
           description: "Output path; #### becomes the frame number" },
         { key: "format", type: "string", default: "PNG", visible: "web",
           description: "Blender image format (-F): PNG or OPEN_EXR" },
+        { key: "renderer", type: "string", default: "volume", choices: ["volume", "scene"],
+          description: "volume: Tetra Convexify's Render Volume to Image per frame (farm/render_frames.py); "
+                     + "scene: Blender's own render (-f), with whatever the scene's render engine draws" },
+        { key: "volume_script", type: "string", default: "{tetra_farm}/render_frames.py", visible: "web",
+          description: "Path of farm/render_frames.py on the Workers (renderer 'volume')" },
         { key: "blender_cmd", type: "string", default: "{blender}", visible: "hidden" },
         { key: "blendfile", type: "string", required: true, visible: "web",
           description: "The .blend to render (saved with the series packed, or next to its step files)" },
@@ -65,6 +72,7 @@ function chunkFrames(frames, size) {
 
 function compileJob(job) {
     const settings = job.settings;
+    if (settings.renderer !== "volume" && settings.renderer !== "scene") throw `renderer must be "volume" or "scene", got ${settings.renderer}`;
     if (!settings.blendfile) throw "no blendfile setting";
     if (!settings.render_output_path) throw "no render_output_path setting";
     const chunks = chunkFrames(parseFrames(settings.frames), settings.chunk_size);
@@ -72,12 +80,16 @@ function compileJob(job) {
     for (const [a, b] of chunks) {
         const name = a === b ? `render-${a}` : `render-${a}-${b}`;
         const task = author.Task(name, "blender");
+        const args = settings.renderer === "scene"
+            ? ["-o", output, "-F", settings.format || "PNG", "-f", a === b ? `${a}` : `${a}..${b}`]
+            : ["-P", settings.volume_script, "--", "--frames", `${a}`, `${b}`,
+               "--out", output + (settings.format === "OPEN_EXR" ? ".exr" : ".png")];
         task.addCommand(author.Command("blender-render", {
             exe: settings.blender_cmd || "{blender}",
             exeArgs: "{blenderArgs}",
             argsBefore: ["-b"],
             blendfile: settings.blendfile,
-            args: ["-o", output, "-F", settings.format || "PNG", "-f", a === b ? `${a}` : `${a}..${b}`],
+            args: args,
         }));
         job.addTask(task);
     }

@@ -1,14 +1,17 @@
 #!/bin/bash
 # Slurm array job: render a Blender scene holding Tetra Convexify volumes frame-parallel.
 # Array task i renders frames FRAME_START + i*CHUNK .. (that + CHUNK - 1), capped at FRAME_END,
-# with one `blender -b scene.blend -o OUTPUT -F FORMAT -f A..B`.
+# with one Blender: `blender -b scene.blend -P farm/render_frames.py -- --frames A B --out OUTPUT`
+# (MODE=volume, the default: the volumes through Render Volume to Image) or
+# `blender -b scene.blend -o OUTPUT -F FORMAT -f A..B` (MODE=scene: Blender's own render).
 #
 #   BLEND=/shared/shot/scene.blend FRAME_START=1 FRAME_END=250 CHUNK=10 \
 #       farm/slurm/submit.sh            # computes --array=0-24 and calls sbatch
 #
 # Environment: BLEND (required), FRAME_START, FRAME_END (required), CHUNK (default 10),
 # OUTPUT (default //render/frame_####, relative to the .blend), FORMAT (PNG or OPEN_EXR),
-# BLENDER (default: blender on PATH). A packed series travels inside the .blend; a series
+# MODE (volume or scene), SCRIPT (default: render_frames.py next to this file's farm/ folder;
+# set it on clusters that copy the batch script), BLENDER (default: blender on PATH). A packed series travels inside the .blend; a series
 # with relative paths needs its step files next to the .blend on storage every node mounts.
 #SBATCH --job-name=tetra-render
 #SBATCH --output=tetra-render-%A_%a.log
@@ -26,6 +29,8 @@ CHUNK="${CHUNK:-10}"
 OUTPUT="${OUTPUT:-//render/frame_####}"
 FORMAT="${FORMAT:-PNG}"
 BLENDER="${BLENDER:-blender}"
+MODE="${MODE:-volume}"
+SCRIPT="${SCRIPT:-$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/render_frames.py}"
 
 if ! [[ "$CHUNK" =~ ^[1-9][0-9]*$ ]]; then
     echo "error: CHUNK must be a positive integer, got '$CHUNK'" >&2
@@ -39,4 +44,9 @@ if (( first > FRAME_END )); then
     exit 0
 fi
 echo "task $SLURM_ARRAY_TASK_ID: frames $first..$last of $BLEND"
-exec "$BLENDER" -b "$BLEND" -o "$OUTPUT" -F "$FORMAT" -f "$first..$last"
+case "$MODE" in
+    scene)  exec "$BLENDER" -b "$BLEND" -o "$OUTPUT" -F "$FORMAT" -f "$first..$last" ;;
+    volume) ext=.png; [[ "$FORMAT" == OPEN_EXR ]] && ext=.exr
+            exec "$BLENDER" -b "$BLEND" -P "$SCRIPT" -- --frames "$first" "$last" --out "$OUTPUT$ext" ;;
+    *)      echo "error: MODE must be volume or scene, got '$MODE'" >&2; exit 2 ;;
+esac

@@ -30,7 +30,7 @@ function framesOf(argv) {
 const BASE = { blendfile: "/farm/shots/scene.blend", render_output_path: "/farm/out/frame_####" };
 
 test("splits a range into chunks of blender -b scene.blend -f A..B", () => {
-    const j = job({ ...BASE, frames: "1-25", chunk_size: 10 });
+    const j = job({ ...BASE, frames: "1-25", chunk_size: 10, renderer: "scene" });
     assert.deepStrictEqual(j.tasks.map((t) => t.name), ["render-1-10", "render-11-20", "render-21-25"]);
     for (const t of j.tasks) {
         assert.strictEqual(t.type, "blender");
@@ -44,8 +44,16 @@ test("splits a range into chunks of blender -b scene.blend -f A..B", () => {
     assert.deepStrictEqual(all, Array.from({ length: 25 }, (_, i) => i + 1));
 });
 
+test("volume renderer: render_frames.py -- --frames A B per chunk", () => {
+    const j = job({ ...BASE, frames: "4-9", chunk_size: 4, volume_script: "/farm/tetra/render_frames.py" });
+    const argv = j.tasks.map((t) => commandLine(t.commands[0], { blender: "blender", blenderArgs: "" }));
+    assert.deepStrictEqual(argv[0], ["blender", "-b", "/farm/shots/scene.blend", "-P", "/farm/tetra/render_frames.py", "--",
+                                     "--frames", "4", "7", "--out", "/farm/out/frame_####.png"]);
+    assert.deepStrictEqual(argv[1].slice(-4, -2), ["8", "9"]);
+});
+
 test("lists and gaps: every frame exactly once, chunks never span a gap", () => {
-    const j = job({ ...BASE, frames: "1-3, 7, 9..12, 3", chunk_size: 3 });
+    const j = job({ ...BASE, frames: "1-3, 7, 9..12, 3", chunk_size: 3, renderer: "scene" });
     const chunks = j.tasks.map((t) => framesOf(commandLine(t.commands[0], {})));
     assert.deepStrictEqual(chunks, [[1, 2, 3], [7], [9, 10, 11], [12]]);
     for (const c of chunks) {
@@ -59,6 +67,7 @@ test("bad settings are refused with a reason", () => {
     assert.throws(() => job({ ...BASE, frames: "9-3" }), /ends before it starts/);
     assert.throws(() => job({ ...BASE, frames: "1-5", chunk_size: 0 }), /chunk_size/);
     assert.throws(() => job({ render_output_path: "/o", frames: "1" }), /blendfile/);
+    assert.throws(() => job({ ...BASE, frames: "1", renderer: "cycles" }), /renderer must be/);
 });
 
 test("writes the task list for the Python test", () => {
