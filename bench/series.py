@@ -107,9 +107,10 @@ def main(argv=None):
         geo_mesh = series.geometry(series_pos[0])
         return registry.VolumeSource(mesh=mesh, field=field, table=lambda: table,
                                      sort=lambda e: counted_sort(geo_mesh, g, e[:3] / e[3]),
-                                     version=hash(key), enabled=True)
+                                     version=hash(key), enabled=True, light=light)
 
     series_pos = [0]
+    light = {"ambient": 1.0, "diffuse": 0.0, "specular": 0.0}  # unlit: no gradient field to pack
     registry.clear()
     # first display: graph, sort and packing once
     t = time.perf_counter()
@@ -118,13 +119,15 @@ def main(argv=None):
     first = time.perf_counter() - t
     print(f"first display (graph + sort + pack): {first * 1000:.0f} ms; graphs {counts['graph']}, sorts {counts['sort']}")
 
-    shared = []
+    shared, decode = [], []
     before = dict(counts)
     order = list(range(1, S)) + list(range(S - 2, -1, -1))  # scrub forward and back
     for k in order:
         t = time.perf_counter()
         series_pos[0] = k
-        registry.set_source("series", source_for(series.step_mesh(k), "temperature"))
+        mesh = series.step_mesh(k)
+        decode.append(time.perf_counter() - t)
+        registry.set_source("series", source_for(mesh, "temperature"))
         handler.draw_entry(registry._ENTRIES["series"], view, np.eye(4), True, model)
         shared.append(time.perf_counter() - t)
     scrub = {k: counts[k] - before[k] for k in counts}
@@ -147,7 +150,7 @@ def main(argv=None):
         g = build_sort_graph(fresh, None)
         res = sort_mod.sort_view("convex", fresh, g, eye=eye)
         r = VolumeRenderer()
-        r.set_mesh(fresh, "temperature")
+        r.set_mesh(fresh, "temperature", lit=False)
         base_t.append(time.perf_counter() - t)
     assert np.array_equal(res.order, entry_order), "the shared order is the order of a fresh sort"
 
@@ -155,7 +158,17 @@ def main(argv=None):
     print(f"scrubbing {len(order)} step changes: median {ms(shared):.0f} ms per step "
           f"(min {1000 * min(shared):.0f}, max {1000 * max(shared):.0f}); "
           f"sorts {scrub['sort']}, sort graphs {scrub['graph']}, convexifications 0")
+    print(f"  of which decoding the step from its packed npz: median {ms(decode):.0f} ms (the rest: packing the field)")
     print(f"field change on one step: {field_ms:.0f} ms; sorts {after_field['sort']}, sort graphs {after_field['graph']}")
+    light.update(diffuse=0.7)  # lit: vertex gradients and the gradient field are packed too
+    lit = []
+    for k in order[:4]:
+        t = time.perf_counter()
+        series_pos[0] = k
+        registry.set_source("series", source_for(series.step_mesh(k), "temperature"))
+        handler.draw_entry(registry._ENTRIES["series"], view, np.eye(4), True, model)
+        lit.append(time.perf_counter() - t)
+    print(f"lit (diffuse) step changes: median {ms(lit):.0f} ms per step; sorts {counts['sort'] - before['sort']}")
     print(f"baseline (each step a new mesh: TetMesh + sort graph + sort + pack): median {ms(base_t):.0f} ms per step")
     print(f"ratio baseline / shared: {statistics.median(base_t) / statistics.median(shared):.2f}")
 

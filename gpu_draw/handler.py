@@ -55,9 +55,10 @@ def draw_entry(entry, view, proj, perspective, model, depth_test="LESS_EQUAL", o
     # The order depends on the geometry only: another field or series step on the same
     # points and tets (shared arrays, same version) is re-packed but not re-sorted.
     geometry = (id(src.mesh.points), id(src.mesh.tets), src.version, id(src.real_mask))
-    data_key = (id(src.mesh), src.field, src.interpolate_cells, geometry)
+    lit = bool(src.light.get("diffuse", 0.0) or src.light.get("specular", 0.0)) if src.light else True
+    data_key = (id(src.mesh), src.field, src.interpolate_cells, lit, geometry)
     if entry.data_key != data_key:
-        r.set_mesh(src.mesh, src.field, real_mask=src.real_mask, interpolate_cells=src.interpolate_cells)
+        r.set_mesh(src.mesh, src.field, real_mask=src.real_mask, interpolate_cells=src.interpolate_cells, lit=lit)
         if entry.data_key is None or entry.data_key[-1] != geometry:
             entry.sort_key = None
         entry.data_key = data_key

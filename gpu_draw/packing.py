@@ -103,8 +103,11 @@ def pack_tets(mesh: TetMesh, values: np.ndarray | None, gradients: np.ndarray, o
     else:
         out[:, 4, :3] = 0.0
         out[:, 4, 3] = cell_values
-    jac, b = affine_fit(pts, tets, gradients, gl)
-    out[:, 5:8, :3], out[:, 5:8, 3] = jac, b
+    if np.any(gradients):
+        jac, b = affine_fit(pts, tets, gradients, gl)
+        out[:, 5:8, :3], out[:, 5:8, 3] = jac, b
+    else:  # unlit: no gradient field to fit
+        out[:, 5:8] = 0.0
     return texel_rows(out.reshape(-1, 4))
 
 

@@ -89,10 +89,12 @@ class VolumeRenderer:
 
     # ---- data ---------------------------------------------------------------
     def set_mesh(self, mesh, field_name: str | None = None, *, values=None, gradients=None,
-                 real_mask=None, cell_values=None, interpolate_cells: bool = False):
+                 real_mask=None, cell_values=None, interpolate_cells: bool = False, lit: bool = True):
         """Pack ``mesh`` for drawing. ``real_mask`` (m,) bool marks real cells; cells that
         are False (imaginary cells of a convexified mesh) are never drawn. A cell field (or
-        ``cell_values`` (m,)) is drawn constant in each tet unless ``interpolate_cells``."""
+        ``cell_values`` (m,)) is drawn constant in each tet unless ``interpolate_cells``.
+        ``lit=False`` skips the gradient field (zero): only for drawing without diffuse and
+        specular light."""
         if values is None and cell_values is None:
             names = mesh.field_names
             if field_name is None:
@@ -116,7 +118,9 @@ class VolumeRenderer:
         if getattr(self, "_geometry", (None,))[0] != gkey:
             self._geometry = (gkey, packing.tet_geometry(mesh, origin), (mesh.points, mesh.tets))
         geometry = self._geometry[1]
-        if gradients is None:  # the reference renderer's gradients (unit, volume-weighted)
+        if gradients is None and not lit:
+            gradients = np.zeros((mesh.n_points, 3))
+        elif gradients is None:  # the reference renderer's gradients (unit, volume-weighted)
             from ..core.mesh.gradients import vertex_gradients
 
             gradients = vertex_gradients(mesh.points, mesh.tets, values, mesh.volumes,
