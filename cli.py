@@ -263,7 +263,7 @@ def _series_wanted(args) -> bool:
 def _open_series(args):
     from .core.mesh.series import Series
 
-    return Series.open(args.mesh, sequence=True, strict_points=False)
+    return Series.open(args.mesh, sequence=True)
 
 
 def cmd_info_series(args):

@@ -207,7 +207,7 @@ def import_series(op, context, path: str, sequence: bool, packed: bool, field: s
     """Open, check and (if ``packed``) copy a series into a new object; returns it."""
     from .import_mesh import create_object
 
-    s = Series.open(path, sequence=sequence, strict_points=False)
+    s = Series.open(path, sequence=sequence)
     wm = context.window_manager
     n = len(s)
     wm.progress_begin(0, 2 * n if packed else n)

@@ -165,6 +165,34 @@ report({"step": ob.tetra_series.current_step, "pressure": m.cell_data["pressure"
 '''
 
 
+BAD = r'''
+bpy.ops.wm.read_homefile(use_empty=True)
+msgs = []
+for path in ARGS:
+    try:
+        bpy.ops.import_mesh.tetra(filepath=path)
+        msgs.append("no error")
+    except RuntimeError as e:
+        msgs.append(str(e))
+report({"msgs": msgs, "objects": len(bpy.data.objects)})
+'''
+
+
+def test_bad_series_reports_file_and_step(blender_zip, tmp_path):
+    import meshio
+
+    a = write_series(tmp_path / "a", 3)
+    a["files"][2].unlink()
+    b = write_series(tmp_path / "b", 3)
+    m = meshio.read(str(b["files"][1]))
+    del m.point_data["temperature"]
+    meshio.write(str(b["files"][1]), m)
+    res = run_in_blender(BAD, user_dir=tmp_path / "user", args=[a["pvd"], b["series"]])
+    assert "flow_0002.vtu: step 2" in res["msgs"][0] and "file not found" in res["msgs"][0]
+    assert "flow_0001.vtu: step 1" in res["msgs"][1] and "'temperature'" in res["msgs"][1]
+    assert res["objects"] == 0
+
+
 def test_relative_series_moves_with_its_blend(blender_zip, tmp_path):
     import meshio
 

@@ -68,6 +68,11 @@ def test_series_errors(tmp_path):
     w = write_series(tmp_path, 2)
     res = cli("render", w["pvd"], "--frames", 0, 5, "--eye", 2, 2, 2, "--out", tmp_path / "a.png", check=False)
     assert res.returncode == 2 and "steps 0..1" in res.stderr
+    import shutil
+
+    shutil.copy(write_series(tmp_path / "small", 1, cells=(2, 2, 2))["files"][0], w["files"][1])
+    res = cli("info", w["pvd"], check=False)
+    assert res.returncode == 2 and "flow_0001.vtu: step 1" in res.stderr and "has 27 points" in res.stderr
     w["files"][1].unlink()
     res = cli("info", w["pvd"], check=False)
     assert res.returncode == 2 and "flow_0001.vtu: step 1" in res.stderr and "file not found" in res.stderr
