@@ -37,6 +37,7 @@ BASE_KEY = "tetra_series_base"
 
 _open: dict = {}     # mesh datablock name -> Series
 _current: dict = {}  # mesh datablock name -> (step position, TetMesh shown)
+_errors: dict = {}   # mesh datablock name -> why the step could not be shown
 
 
 def is_series(ob) -> bool:
@@ -115,7 +116,11 @@ def current_mesh(ob):
         return None
     hit = _current.get(ob.data.name)
     if hit is None:
-        apply_frame(ob, bpy.context.scene, refresh=False)
+        try:
+            apply_frame(ob, bpy.context.scene, refresh=False)
+        except Exception as e:  # shown in the panel; the stored step is drawn meanwhile
+            _errors[ob.data.name] = str(e)
+            return None
         hit = _current.get(ob.data.name)
     return hit[1] if hit else None
 
@@ -158,6 +163,7 @@ def apply_frame(ob, scene, refresh: bool = True) -> bool:
         _ensure_geometry(ob, s, i)
         mesh = s.interpolated(x) if ss.interpolate else s.step_mesh(i)
         _current[name] = (x, mesh)
+        _errors.pop(name, None)
         ss.current_step = int(round(x))
         if ss.range_mode == "STEP" and ob.tetra.field in mesh.field_names:
             lo, hi = mesh.field_range(ob.tetra.field)
@@ -176,6 +182,7 @@ def _on_frame_change(scene, depsgraph=None):
             try:
                 apply_frame(ob, scene)
             except Exception as e:  # a missing file must not break playback or a render
+                _errors[ob.data.name] = str(e)
                 print(f"Tetra: {ob.name}: cannot show the series step: {e}")
 
 
@@ -183,6 +190,7 @@ def _on_frame_change(scene, depsgraph=None):
 def _on_load_pre(*_):
     _open.clear()
     _current.clear()
+    _errors.clear()
 
 
 @persistent
@@ -249,7 +257,10 @@ def _refresh(self, context):
     ob = self.id_data
     _current.pop(ob.data.name, None)
     if context is not None and is_series(ob):
-        apply_frame(ob, context.scene)
+        try:
+            apply_frame(ob, context.scene)
+        except Exception as e:  # shown in the panel, never a traceback
+            _errors[ob.data.name] = str(e)
 
 
 class TetraSeriesSettings(bpy.types.PropertyGroup):
@@ -309,6 +320,8 @@ class VIEW3D_PT_tetra_series(bpy.types.Panel):
         layout = self.layout
         layout.label(text=f"Step {ss.current_step + 1} of {ss.n_steps}, "
                           f"{'packed' if meta['storage'] == 'packed' else 'relative files'}")
+        if ob.data.name in _errors:
+            layout.label(text=_errors[ob.data.name], icon="ERROR")
         col = layout.column(align=True)
         col.prop(ss, "start_frame")
         col.prop(ss, "frame_step")
