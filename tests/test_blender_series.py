@@ -160,8 +160,8 @@ ser = sys.modules[ADDON + ".operators.series"]
 ob = [o for o in bpy.data.objects if o.tetra.is_tetra][0]
 bpy.context.scene.frame_set(3)
 m = ser.current_mesh(ob)
-report({"step": ob.tetra_series.current_step, "pressure": m.cell_data["pressure"].tolist(),
-        "file": m.source})
+report({"step": ob.tetra_series.current_step, "pressure": m.cell_data["pressure"].tolist() if m else None,
+        "file": m.source if m else None, "errors": list(ser._errors.values())})
 '''
 
 
@@ -206,4 +206,8 @@ def test_relative_series_moves_with_its_blend(blender_zip, tmp_path):
     r = run_in_blender(RELATIVE, user_dir=tmp_path / "user", args=[moved / "scene.blend"])
     assert r["step"] == 2 and Path(r["file"]).resolve() == (moved / "data" / w["files"][2].name).resolve()
     want = np.asarray(meshio.read(str(moved / "data" / w["files"][2].name)).cell_data["pressure"][0], float)
-    assert np.allclose(r["pressure"], want)
+    assert np.allclose(r["pressure"], want) and not r["errors"]
+    # without its files a relative series reports what is missing, and Blender carries on
+    shutil.rmtree(moved / "data")
+    r = run_in_blender(RELATIVE, user_dir=tmp_path / "user", args=[moved / "scene.blend"])
+    assert r["pressure"] is None and any("missing" in e and "pack the series" in e for e in r["errors"])
