@@ -56,30 +56,50 @@ class VolumeRenderer:
 
     # ---- data ---------------------------------------------------------------
     def set_mesh(self, mesh, field_name: str | None = None, *, values=None, gradients=None,
-                 real_mask=None):
+                 real_mask=None, cell_values=None, interpolate_cells: bool = False, lit: bool = True):
         """Pack ``mesh`` for drawing. ``real_mask`` (m,) bool marks real cells; cells that
-        are False (imaginary cells of a convexified mesh) are never drawn."""
-        if values is None:
+        are False (imaginary cells of a convexified mesh) are never drawn. A cell field (or
+        ``cell_values`` (m,)) is drawn constant in each tet unless ``interpolate_cells``.
+        ``lit=False`` skips the gradient field (zero): only for drawing without diffuse and
+        specular light."""
+        if values is None and cell_values is None:
+            names = mesh.field_names
             if field_name is None:
-                if len(mesh.point_data) != 1:
-                    raise ValueError(f"choose a field: the mesh has {sorted(mesh.point_data)}")
-                field_name = next(iter(mesh.point_data))
-            if field_name not in mesh.point_data:
-                raise KeyError(f"field {field_name!r} not in mesh (has {sorted(mesh.point_data)})")
-            values = mesh.point_data[field_name]
+                if len(names) != 1:
+                    raise ValueError(f"choose a field: the mesh has {sorted(names)}")
+                field_name = names[0]
+            if field_name not in names:
+                raise KeyError(f"field {field_name!r} not in mesh (has {sorted(names)})")
+            values = mesh.point_values(field_name)
+            if field_name in mesh.cell_data and not interpolate_cells:
+                cell_values = mesh.cell_data[field_name]
+        if values is None:  # explicit cell values: light by their interpolation to the points
+            from ..core.mesh.tetmesh import cell_to_points
+
+            values = cell_to_points(mesh.tets, mesh.volumes, np.asarray(cell_values, float), mesh.n_points)
         values = np.asarray(values, dtype=np.float64)
-        if gradients is None:  # the reference renderer's gradients (unit, volume-weighted)
+        origin = mesh.bounds.mean(axis=0)
+        # Planes and barycentric gradients depend on the geometry only: kept across fields
+        # and series steps that share the points and tets arrays (held here, so ids stay valid).
+        gkey = (id(mesh.points), id(mesh.tets), tuple(origin))
+        if getattr(self, "_geometry", (None,))[0] != gkey:
+            self._geometry = (gkey, packing.tet_geometry(mesh, origin), (mesh.points, mesh.tets))
+        geometry = self._geometry[1]
+        if gradients is None and not lit:
+            gradients = np.zeros((mesh.n_points, 3))
+        elif gradients is None:  # the reference renderer's gradients (unit, volume-weighted)
             from ..core.mesh.gradients import vertex_gradients
 
-            gradients = vertex_gradients(mesh.points, mesh.tets, values, mesh.volumes)
+            gradients = vertex_gradients(mesh.points, mesh.tets, values, mesh.volumes,
+                                         grad_lambda=geometry["grad_lambda"])
         self.real = np.ones(mesh.n_tets, bool) if real_mask is None else np.asarray(real_mask, bool)
         if self.real.shape != (mesh.n_tets,):
             raise ValueError(f"real_mask has shape {self.real.shape}, expected ({mesh.n_tets},)")
         self.all_real = bool(self.real.all())
-        self.origin = mesh.bounds.mean(axis=0)
+        self.origin = origin
         self.mesh = mesh
         self._static = dict(
-            tet_data=packing.pack_tets(mesh, values, np.asarray(gradients, float), self.origin),
+            tet_data=packing.pack_tets(mesh, values, np.asarray(gradients, float), self.origin, cell_values, geometry),
             tet_verts=packing.tet_vertex_texels(mesh),
             points=packing.point_texels(mesh, self.origin),
         )

@@ -240,12 +240,12 @@ def render_volume_gpu(ob, camera, depth=None) -> np.ndarray:
     active GPU context), each ray ended at ``depth`` (H, W view-axis depth, inf: none)."""
     from ..gpu_draw.offscreen import render_offscreen
     from ..gpu_draw.renderer import VolumeRenderer
-    from .volume_source import object_field, object_table
+    from .volume_source import display_mesh, object_field, object_table
 
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)  # a series shows its current step
     field = object_field(ob, mesh)
     res, light, m = _object_view(ob, camera)
-    key = (ob.data.session_uid, int(ob.data.get(storage.VERSION_KEY, 0)), field)
+    key = (ob.data.session_uid, int(ob.data.get(storage.VERSION_KEY, 0)), field, id(mesh))
     cached = _state["renderers"].get(ob.name)
     table = object_table(ob)
     if cached is None or cached[0] != key:
@@ -265,9 +265,9 @@ def render_volume_cpu(ob, camera, depth=None) -> np.ndarray:
     """The same image with the exact CPU reference renderer (no GPU needed; slow)."""
     from ..core.cpu_render.reference_render import render_exact
     from .render_op import world_mesh
-    from .volume_source import object_field, object_transfer_function, object_world_light
+    from .volume_source import display_mesh, object_field, object_transfer_function, object_world_light
 
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)  # a series shows its current step
     m = np.array(ob.matrix_world, dtype=np.float64)
     light = object_world_light(ob, m)
     clip = None if depth is None else camera.ray_distance(np.where(np.isfinite(depth), depth, np.inf))

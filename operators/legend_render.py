@@ -34,12 +34,12 @@ class TetraLegendSettings(bpy.types.PropertyGroup):
 def legend_inputs(ob, width: int, height: int):
     """(layout, bar pixels) of an object's legend for a width x height image."""
     from ..core.optics.legend import bar_pixels, layout_legend
-    from .volume_source import object_transfer_function
+    from .volume_source import display_mesh, object_transfer_function
     from .volume_source import object_field
 
     L = ob.tetra_legend
     s = ob.tetra
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)  # a series shows its current step
     tf = object_transfer_function(ob)
     lo, hi = tf.range
     title = L.title or (object_field(ob, mesh) or "")

@@ -44,15 +44,15 @@ def world_mesh(mesh, matrix):
         return mesh
     pts = mesh.points @ m[:3, :3].T + m[:3, 3]
     tets = mesh.tets if np.linalg.det(m[:3, :3]) > 0 else mesh.tets[:, [0, 1, 3, 2]]
-    return TetMesh(pts, tets, mesh.point_data, cell_ids=mesh.cell_ids, source=mesh.source)
+    return TetMesh(pts, tets, mesh.point_data, mesh.cell_data, cell_ids=mesh.cell_ids, source=mesh.source)
 
 
 def render_object(ob, camera):
     """(H, W, 4) premultiplied linear RGBA of the object's volume seen by ``camera``."""
     from ..gpu_draw.offscreen import render_offscreen
-    from .volume_source import object_field, object_sort, object_table, object_world_light
+    from .volume_source import display_mesh, object_field, object_sort, object_table, object_world_light
 
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)
     m = np.array(ob.matrix_world, dtype=np.float64)
     inv = np.linalg.inv(m)
     if camera.orthographic:
@@ -62,7 +62,7 @@ def render_object(ob, camera):
         res = object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3])
     light = object_world_light(ob, m)
     return render_offscreen(world_mesh(mesh, m), camera, object_table(ob), res.order, res.group_spans,
-                            light=light, field=object_field(ob, mesh))
+                            light=light, field=object_field(ob, mesh), interpolate_cells=bool(ob.tetra.interpolate_cells))
 
 
 class TETRA_OT_render_image(NeedsActiveTetra, bpy.types.Operator):

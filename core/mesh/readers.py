@@ -85,8 +85,8 @@ def read_mesh(path, field: str | None = None) -> TetMesh:
         lines = None
     mesh = build_mesh(points, tets, fields, path, cell_src=cell_src, tet_lines=lines, cell_fields=cell_fields,
                       cell_part=cell_part)
-    if field is not None and field not in mesh.point_data:
-        raise MeshError(f"no point field named {field!r} (available: {', '.join(mesh.point_data) or 'none'})", path)
+    if field is not None and field not in mesh.point_data and field not in mesh.cell_data:
+        raise MeshError(f"no field named {field!r} (available: {', '.join(mesh.field_names) or 'none'})", path)
     return mesh
 
 
@@ -441,7 +441,7 @@ def _duplicates(tets, cell_src, vol, path, tet_lines):
 def build_mesh(points, tets, fields, path="", cell_src=None, tet_lines=None, cell_fields=None,
                cell_part=None) -> TetMesh:
     """Orient tets, drop degenerate ones (warning with the count), reject duplicate tets and
-    faces shared by three or more tets, average cell fields to points, and return the TetMesh.
+    faces shared by three or more tets, keep cell fields per tet, and return the TetMesh.
 
     cell_src: (m,) file cell id of each tet; cell_part: (m,) its index within that cell."""
     points = np.asarray(points, dtype=np.float64)
@@ -472,14 +472,9 @@ def build_mesh(points, tets, fields, path="", cell_src=None, tet_lines=None, cel
     tets, cell_src, cell_part = tets[keep], cell_src[keep], cell_part[keep]
     vol = np.abs(signed_volumes(points, tets))
     data = dict(fields)
-    for name, cv in (cell_fields or {}).items():
-        # Volume-weighted average of the incident cells' values at each point.
-        w = np.repeat(vol, 4)
-        acc = np.bincount(tets.ravel(), weights=w * np.repeat(cv[cell_src], 4), minlength=len(points))
-        den = np.bincount(tets.ravel(), weights=w, minlength=len(points))
-        key = name if name not in data else f"{name}_cell"
-        data[key] = np.divide(acc, den, out=np.zeros_like(acc), where=den > 0)
-    mesh = TetMesh(points, tets, data, cell_ids=cell_src, reoriented=reoriented, dropped=dropped, source=str(path),
+    # Cell fields stay per tet (constant inside each); a split cell's tets share its value.
+    cdata = {(name if name not in data else f"{name}_cell"): cv[cell_src] for name, cv in (cell_fields or {}).items()}
+    mesh = TetMesh(points, tets, data, cdata, cell_ids=cell_src, reoriented=reoriented, dropped=dropped, source=str(path),
                    cell_part=cell_part)
     bad = mesh.nonmanifold_faces()
     if len(bad):
