@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..graph import _pair_join, condensation_order, gather_ranges
+from ..graph import pair_join, condensation_order, gather_ranges
 from ..convexify.result import CUT
 from .sortgraph import IMAGINARY_IMAGINARY, TET_IMAGINARY, SortGraph, face_planes
 
@@ -408,7 +408,7 @@ def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo:
         sel = alive & (key < nb)
         e_in = np.flatnonzero(sel[dst])
         e_out = np.flatnonzero(sel[src])
-        i, j = _pair_join(dst[e_in], src[e_out])
+        i, j = pair_join(dst[e_in], src[e_out])
         a, c = e_in[i], e_out[j]
         keep = src[a] != dst[c]
         a, c = a[keep], c[keep]
@@ -468,7 +468,7 @@ def eliminate_imaginary(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo: Fa
         sel = alive & (key < nb)  # an independent set: no two selected cells share an edge
         e_in = np.flatnonzero(sel[dst])
         e_out = np.flatnonzero(sel[src])
-        i, j = _pair_join(dst[e_in], src[e_out])
+        i, j = pair_join(dst[e_in], src[e_out])
         a, c = e_in[i], e_out[j]
         keep = src[a] != dst[c]  # X -> C -> X: no ray crosses a convex cell X twice
         a, c = a[keep], c[keep]
