@@ -119,6 +119,12 @@ FILE_CASES = [
     ("vtk_penta_prism", "penta.vtk",
      vtk_legacy(cells="4 0 1 2 3\n10 0 1 2 3 4 0 1 2 3 4", types="10\n15", ncells=2, size=16), r": cannot be read as vtk: unsupported cell type 'penta_prism'"),
     ("vtk_garbage", "junk.vtk", b"# vtk DataFile Version 3.0\nv\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 5 double\n1 2\n", r": cannot be read as vtk"),
+    ("folder", "folder.off", lambda p: p.mkdir(), r": is a folder, not a mesh file"),
+    ("fifo", "fifo.vtu", lambda p: os.mkfifo(p), r": file is empty"),
+    ("vtu_xml_bomb", "laughs.vtu", ('<?xml version="1.0"?>\n<!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">'
+                                    + "".join(f'<!ENTITY {c} "{("&" + p + ";") * 10}">' for p, c in zip("abcdefgh", "bcdefghi"))
+                                    + ']>\n<VTKFile type="UnstructuredGrid">&i;</VTKFile>\n').encode(), r": cannot be read as vtu"),
+    ("node_without_ele", "lonely.node", b"4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n", r": cannot be read as tetgen"),
     ("msh_garbage", "junk.msh", b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n99999999\n", r": cannot be read as gmsh"),
 ]
 
@@ -281,6 +287,8 @@ def argument_cases(tmp: Path, mesh: Path, out: Path):
     link_npy.symlink_to(mesh)
     link_glb = out / "link.glb"
     link_glb.symlink_to(mesh)
+    hard = out / "hard.png"
+    os.link(mesh, hard)
     a_file = out / "plain_file"
     a_file.write_text("x")
     render = lambda *a: ["render", m, *a] + ([] if "--out" in a else ["--out", img]) + (
@@ -319,6 +327,7 @@ def argument_cases(tmp: Path, mesh: Path, out: Path):
         (render("--size", "0", "10"), r"--size 0 10"),
         (render("--size", "x", "10"), r"argument --size: invalid int value"),
         (render("--out", str(link)), r"is the input file"),
+        (render("--out", str(hard)), r"is the input file"),
         (render("--out", str(out / "x.jpg")), r"must end in .png or .exr"),
         (render("--out", str(out / ("n" * 300 + ".png"))), r"longer than 255 bytes"),
         (render("--out", str(a_file / "x.png")), r"is a file, not a folder"),
@@ -350,7 +359,7 @@ def test_bad_arguments_refused_before_any_work(tmp_path):
     results = run_calls([argv for argv, _ in cases], tmp_path)
     all_refused(results, [pattern for _, pattern in cases])
     assert checksums(src) == before
-    assert sorted(p.name for p in out.iterdir()) == sorted(["link.png", "link.npy", "link.glb", "plain_file",
+    assert sorted(p.name for p in out.iterdir()) == sorted(["link.png", "link.npy", "link.glb", "hard.png", "plain_file",
                                                             "dir.png", "adir.glb"])
 
 
@@ -466,3 +475,23 @@ def test_batch_reports_every_bad_file_and_goes_on(hostile_files, tmp_path):
     assert sorted(errors) == sorted(expect.values())
     assert "error" not in by_file["zz_good.off"] and by_file["zz_good.off"]["tets"] == 6
     assert checksums(folder) == before
+
+
+@pytest.mark.blender
+def test_batch_refuses_outputs_that_are_inputs(tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    mesh = folder / "cube.off"
+    write_mesh(make_sample("cube_grid", 1), mesh)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "cube_000.png").symlink_to(mesh)  # the first frame would overwrite the mesh
+    os.link(mesh, out / "cube_exterior.glb")
+    before = checksums(folder)
+    res = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "batch", "--input", str(folder), "--output", str(out),
+                          "--frames", "1", "--size", "8", "8"], capture_output=True, text=True, cwd=ROOT, timeout=900)
+    errors = [ln for ln in res.stderr.splitlines() if ln.startswith("error: ")]
+    assert res.returncode == 2 and len(errors) == 1, res.stderr[-2000:]
+    assert re.fullmatch(f"error: --output {re.escape(str(out))}: cube_(000.png|exterior.glb) there is \\(or links to\\) an "
+                        "input mesh; refusing to overwrite it", errors[0]), errors
+    assert checksums(folder) == before and not (out / "report.json").exists()

@@ -25,7 +25,7 @@ def addon_module() -> str:
     for name in bpy.context.preferences.addons.keys():
         if name == "tetra_convexify" or name.endswith(".tetra_convexify"):
             return name
-    raise SystemExit("error: the Tetra Convexify extension is not enabled in this Blender")
+    fail("the Tetra Convexify extension is not enabled in this Blender")
 
 
 def parse(argv):
@@ -53,6 +53,12 @@ def parse(argv):
     return args
 
 
+def fail(msg):
+    """One line on stderr and exit status 2 (bad input), as the command line does."""
+    print(f"error: {one_line(msg)}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 def one_line(text) -> str:
     return str(text).replace("\n", "\\n").replace("\r", "\\r")
 
@@ -60,13 +66,18 @@ def one_line(text) -> str:
 def check_outputs(files, output) -> None:
     """Refuse an output folder that is a file, or whose outputs would land on an input."""
     if os.path.exists(output) and not os.path.isdir(output):
-        raise SystemExit(f"error: --output {one_line(output)}: is a file, not a folder")
-    inputs = {os.path.realpath(f) for f in files}
+        fail(f"--output {one_line(output)}: is a file, not a folder")
+    def ident(f):  # the same file through symbolic or hard links
+        st = os.stat(f)
+        return st.st_dev, st.st_ino
+
+    inputs = {ident(f) for f in files}
     if os.path.isdir(output):
         for f in os.listdir(output):
-            if os.path.realpath(os.path.join(output, f)) in inputs:
-                raise SystemExit(f"error: --output {one_line(output)}: {one_line(f)} there is (or links to) an input "
-                                 "mesh; refusing to overwrite it")
+            q = os.path.join(output, f)
+            if os.path.exists(q) and ident(q) in inputs:
+                fail(f"--output {one_line(output)}: {one_line(f)} there is (or links to) an input "
+                     "mesh; refusing to overwrite it")
 
 
 def turntable_camera(mesh, frames_angle, elevation=25.0):
@@ -146,9 +157,9 @@ def main(argv):
     elif os.path.isfile(args.input):
         files = [args.input]
     else:
-        raise SystemExit(f"error: {args.input}: no such file or folder")
+        fail(f"{args.input}: no such file or folder")
     if not files:
-        raise SystemExit(f"error: {args.input}: no mesh files ({', '.join(EXTENSIONS)})")
+        fail(f"{args.input}: no mesh files ({', '.join(EXTENSIONS)})")
     check_outputs(files, args.output)
     os.makedirs(args.output, exist_ok=True)
     bpy.ops.wm.read_homefile(use_empty=True)
