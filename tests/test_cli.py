@@ -183,3 +183,22 @@ def test_render_with_tets_behind_the_eye_prints_no_warnings(tmp_path):
     res = cli("render", path, "--eye", *eye, "--target", *(centre + [1, 0.3, 0.2]), "--out", tmp_path / "x.png",
               "--size", 8, 8, check=False)
     assert res.returncode == 0 and res.stderr == "", res.stderr
+
+
+def _strict_json(text):
+    def refuse(name):
+        raise ValueError(f"{name} is not JSON")
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_info_json_is_strict_json_for_large_coordinates(tmp_path):
+    mesh = make_sample("cube_grid", 2)
+    path = tmp_path / "big.off"
+    lines = [f"{mesh.n_points} {mesh.n_tets}"] + [f"{x * 1e29!r} {y * 1e29!r} {z * 1e29!r} 1" for x, y, z in mesh.points]
+    lines += [" ".join(map(str, t)) for t in mesh.tets]
+    path.write_text("\n".join(lines) + "\n")
+    res = cli("info", path, check=False)
+    assert res.returncode == 0 and res.stderr == "", res.stderr
+    out = _strict_json(res.stdout)
+    assert out["tets"] == mesh.n_tets and out["dropped"] == 0
+    assert out["volume"] == pytest.approx(mesh.volume * 1e87, rel=1e-9)

@@ -102,6 +102,8 @@ FILE_CASES = [
     ("vtu_nan_point", "nan.vtu", vtu_xml(points="0 0 0 1 0 0 0 nan 0 0 0 1"), r": point 2 has a NaN"),
     ("vtu_nan_field", "nanf.vtu", vtu_xml(point_data='<PointData><DataArray type="Float64" Name="T" format="ascii">1 2 nan 4</DataArray></PointData>\n'),
      r": point field 'T' is NaN or infinite at point 2"),
+    ("vtu_nan_cell_field", "nanc.vtu", vtu_xml(point_data='<CellData><DataArray type="Float64" Name="p" format="ascii">inf</DataArray></CellData>\n'),
+     r": cell field 'p' is NaN or infinite at cell 0"),
     ("vtu_zlib_bomb", "bomb.vtu", vtu_zlib_bomb(), r": compressed data expands to more than"),
     ("vtu_float_connectivity", "fconn.vtu", vtu_xml(conn="0 1 2.5 3", conn_type="Float64"), r": cell 0 has a non-integer vertex index"),
     ("vtu_4d_points", "p4.vtu", vtu_xml(points="0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 0", ncomp=4), r": points have 4 coordinates"),
