@@ -83,7 +83,6 @@ FILE_CASES = [
     ("off_truncated", "trunc.off", off(points="0 0 0 1\n1 0 0 1\n", tets="", header="4 1"), r":3: truncated"),
     ("off_extra_tets", "extra.off", off(tets=GOOD_TETS + "0 1 2 4\n", header="5 2"), r":9: header declares 5 vertices and 2 tets, but 1 more"),
     ("off_nan_point", "nanpt.off", off(points=CUBE_PTS.replace("1 0 0 1", "nan 0 0 1")), r":3: point 1 has a NaN"),
-    ("off_inf_scalar", "infs.off", off(points=CUBE_PTS.replace("0 1 0 2", "0 1 0 inf")), r":4: point field 'scalar' is NaN or infinite at point 2"),
     ("off_huge_coords", "huge.off", off(points=CUBE_PTS.replace("1 1 1 4", "1e300 1e300 1e300 4")), r":6: point 4 has a coordinate beyond"),
     # one tet twice: no face is shared by three cells, so only the duplicate check sees it
     ("off_duplicate_tet", "dup.off", off(points=CUBE_PTS[:-8], tets="0 1 2 3\n0 1 2 3\n"),
@@ -100,10 +99,6 @@ FILE_CASES = [
     ("off_newline_name", "bad\nname.off", off(header="9 9"), r":\d+: truncated"),
     ("off_garbage", "garbage.off", b"4 1\n0 0 0\n1 x 0\n0 1 0\n0 0 1\n0 1 2 3\n", r":3: cannot parse 'x'"),
     ("vtu_nan_point", "nan.vtu", vtu_xml(points="0 0 0 1 0 0 0 nan 0 0 0 1"), r": point 2 has a NaN"),
-    ("vtu_nan_field", "nanf.vtu", vtu_xml(point_data='<PointData><DataArray type="Float64" Name="T" format="ascii">1 2 nan 4</DataArray></PointData>\n'),
-     r": point field 'T' is NaN or infinite at point 2"),
-    ("vtu_nan_cell_field", "nanc.vtu", vtu_xml(point_data='<CellData><DataArray type="Float64" Name="p" format="ascii">inf</DataArray></CellData>\n'),
-     r": cell field 'p' is NaN or infinite at cell 0"),
     ("vtu_zlib_bomb", "bomb.vtu", vtu_zlib_bomb(), r": compressed data expands to more than"),
     ("vtu_float_connectivity", "fconn.vtu", vtu_xml(conn="0 1 2.5 3", conn_type="Float64"), r": cell 0 has a non-integer vertex index"),
     ("vtu_4d_points", "p4.vtu", vtu_xml(points="0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 0", ncomp=4), r": points have 4 coordinates"),
@@ -128,6 +123,19 @@ FILE_CASES = [
                                     + ']>\n<VTKFile type="UnstructuredGrid">&i;</VTKFile>\n').encode(), r": cannot be read as vtu"),
     ("node_without_ele", "lonely.node", b"4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n", r": cannot be read as tetgen"),
     ("msh_garbage", "junk.msh", b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n99999999\n", r": cannot be read as gmsh"),
+]
+
+
+# Non-finite field values: the field is dropped with one warning line naming the file (and
+# line), the mesh loads, and the JSON stays strict JSON.
+FIELD_CASES = [
+    ("off_inf_scalar", "infs.off", off(points=CUBE_PTS.replace("0 1 0 2", "0 1 0 inf")), "scalar",
+     r":4: point field 'scalar' dropped: NaN or infinite at point 2 \(1 such values\)"),
+    ("vtu_nan_field", "nanf.vtu", vtu_xml(point_data='<PointData><DataArray type="Float64" Name="T" format="ascii">1 2 nan 4</DataArray>'
+                                                     '<DataArray type="Float64" Name="ok" format="ascii">1 2 3 4</DataArray></PointData>\n'),
+     "T", r": point field 'T' dropped: NaN or infinite at point 2"),
+    ("vtu_nan_cell_field", "nanc.vtu", vtu_xml(point_data='<CellData><DataArray type="Float64" Name="p" format="ascii">inf</DataArray></CellData>\n'),
+     "p", r": cell field 'p' dropped: NaN or infinite at cell 0"),
 ]
 
 
@@ -363,6 +371,27 @@ def test_bad_arguments_refused_before_any_work(tmp_path):
     assert checksums(src) == before
     assert sorted(p.name for p in out.iterdir()) == sorted(["link.png", "link.npy", "link.glb", "hard.png", "plain_file",
                                                             "dir.png", "adir.glb"])
+
+
+def test_non_finite_fields_are_dropped_with_a_warning(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    paths = {}
+    for name, fname, content, _, _ in FIELD_CASES:
+        paths[name] = src / fname
+        paths[name].write_bytes(content)
+    before = checksums(src)
+    results = run_calls([["info", str(p)] for p in paths.values()], tmp_path)
+    for r, (name, _, _, field, pattern) in zip(results, FIELD_CASES):
+        assert r["traceback"] is None and r["rc"] == 0, r
+        def refuse(c):
+            raise AssertionError(f"{c} in the JSON")
+        info = json.loads(r["stdout"], parse_constant=refuse)
+        assert field not in info["fields"] and info["tets"] == (2 if name.startswith("off") else 1)
+        lines = r["stderr"].splitlines()
+        assert len(lines) == 1 and re.match("^warning: " + escaped(paths[name]) + pattern, lines[0]), lines
+    assert "ok" in json.loads(results[1]["stdout"])["fields"]  # the other field stays
+    assert checksums(src) == before
 
 
 def test_real_processes_exit_2(hostile_files, tmp_path):

@@ -402,12 +402,16 @@ def _check_points(points, path, line_of):
 
 
 def _check_fields(fields: dict, path, what, line_of, ids=None):
-    for name, v in fields.items():
-        bad = np.flatnonzero(~np.isfinite(v))
+    """Drop every field holding a NaN or infinite value, with a warning naming the field and
+    the first bad point or cell (and its line): the mesh and its other fields stay usable."""
+    for name in list(fields):
+        bad = np.flatnonzero(~np.isfinite(fields[name]))
         if len(bad):
             i = int(bad[0]) if ids is None else int(ids[bad[0]])
-            raise MeshError(f"{what} field {name!r} is NaN or infinite at {what} {i} ({len(bad)} such values)",
-                            path, line_of(int(bad[0])) if line_of else None)
+            where = MeshError("", path, line_of(int(bad[0])) if line_of else None)
+            warnings.warn(f"{str(where)[:-2]}: {what} field {name!r} dropped: NaN or infinite at {what} {i} "
+                          f"({len(bad)} such values)", MeshWarning, stacklevel=3)
+            del fields[name]
 
 
 def _check_indices(cells, n_points, path, line_of, cell_offset=0):
