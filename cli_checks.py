@@ -190,10 +190,10 @@ def check_output(flag: str, out, inputs, extensions) -> None:
         raise UsageError(f"{flag} {one_line(text)[:80]}...: a file or folder name is longer than {NAME_MAX} bytes")
     if p.is_dir():
         raise UsageError(f"{flag} {one_line(text)}: is a folder; give a file name")
-    target = p.resolve()
+    target = Path(os.path.realpath(p))  # realpath: a link loop gives a path, not an exception
     for src in inputs:
         s = Path(src)
-        same = target == s.resolve()
+        same = target == Path(os.path.realpath(s))
         if not same and p.exists() and s.exists():
             try:
                 same = os.path.samefile(p, s)

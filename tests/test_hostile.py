@@ -122,6 +122,10 @@ FILE_CASES = [
                                     + "".join(f'<!ENTITY {c} "{("&" + p + ";") * 10}">' for p, c in zip("abcdefgh", "bcdefghi"))
                                     + ']>\n<VTKFile type="UnstructuredGrid">&i;</VTKFile>\n').encode(), r": cannot be read as vtu"),
     ("node_without_ele", "lonely.node", b"4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n", r": cannot be read as tetgen"),
+    ("symlink_loop", "loop.off", lambda p: p.symlink_to(p), r": cannot open: Too many levels of symbolic links"),
+    ("vtu_huge_count", "count.vtu", vtu_xml(npts=10 ** 12), r": cannot be read as vtu"),
+    ("medit_huge_count", "count.mesh", b"MeshVersionFormatted 2\nDimension 3\nVertices\n999999999\n0 0 0 0\nEnd\n",
+     r": cannot be read as medit"),
     ("msh_garbage", "junk.msh", b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n99999999\n", r": cannot be read as gmsh"),
 ]
 
@@ -486,12 +490,14 @@ def test_batch_reports_every_bad_file_and_goes_on(hostile_files, tmp_path):
     _, paths = hostile_files
     folder = tmp_path / "in"
     folder.mkdir()
-    for name in ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb", "vtu_duplicate_hex", "off_extra_tets"):
-        os.link(paths[name], folder / paths[name].name)
+    names = ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb", "vtu_duplicate_hex", "off_extra_tets",
+             "folder", "fifo", "symlink_loop", "vtu_unknown_type")
+    for name in names:
+        fname, content = next((f, c) for n, f, c, _ in FILE_CASES if n == name)
+        content(folder / fname) if callable(content) else (folder / fname).write_bytes(content)
     write_mesh(make_sample("cube_grid", 1), folder / "zz_good.off")
     before = checksums(folder)
-    expect = _cli_lines({n: folder / paths[n].name for n in ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb",
-                                                             "vtu_duplicate_hex", "off_extra_tets")}, tmp_path)
+    expect = _cli_lines({n: folder / paths[n].name for n in names}, tmp_path)
     out = tmp_path / "out"
     res = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "batch", "--input", str(folder), "--output", str(out),
                           "--frames", "1", "--size", "8", "8", "--candidates", "2"],

@@ -68,10 +68,13 @@ def check_outputs(files, output) -> None:
     if os.path.exists(output) and not os.path.isdir(output):
         fail(f"--output {one_line(output)}: is a file, not a folder")
     def ident(f):  # the same file through symbolic or hard links
-        st = os.stat(f)
+        try:
+            st = os.stat(f)
+        except OSError:  # a link loop or a vanished file: the import reports it
+            return None
         return st.st_dev, st.st_ino
 
-    inputs = {ident(f) for f in files}
+    inputs = {ident(f) for f in files} - {None}
     if os.path.isdir(output):
         for f in os.listdir(output):
             q = os.path.join(output, f)
