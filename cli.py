@@ -12,7 +12,11 @@ import re
 import sys
 import warnings
 
-from .cli_checks import UsageError
+from .cli_checks import UsageError, check_args
+from .cli_checks import check_optical_depth as _check_optical_depth
+from .cli_checks import one_line as _one_line
+from .cli_checks import save_npy as _save_npy
+from .cli_checks import split_cells_info as _split_cells_info
 from .core.errors import MeshError
 
 
@@ -256,10 +260,6 @@ def cmd_batch(args):
         raise UsageError(f"batch failed (exit {rc})")
     return rc
 
-
-from .cli_checks import (check_args, check_optical_depth as _check_optical_depth, one_line as _one_line,  # noqa: E402
-                         save_npy as _save_npy, split_cells_info as _split_cells_info)
-
 COMMANDS = {"info": cmd_info, "convexify": cmd_convexify, "sort": cmd_sort, "render": cmd_render, "batch": cmd_batch}
 
 
@@ -330,11 +330,12 @@ def main(argv=None) -> int:
             raise
         print(f"error: {type(e).__name__}: {_one_line(e)}", file=sys.stderr)
         return 1
+    # Numerical warnings are summed up in one line (all of them with TETRA_DEBUG); others pass as they are.
+    numeric, other = ([w for w in numeric if issubclass(w.category, RuntimeWarning) == k] for k in (True, False))
     if numeric and not os.environ.get("TETRA_DEBUG"):
         print(f"warning: {len(numeric)} numerical warning(s), first: {_one_line(numeric[0].message)}", file=sys.stderr)
-    elif numeric:
-        for w in numeric:
-            print(f"warning: {w.category.__name__}: {w.message}", file=sys.stderr)
+    for w in (numeric if os.environ.get("TETRA_DEBUG") else []) + other:
+        print(f"warning: {w.category.__name__}: {_one_line(w.message)}", file=sys.stderr)
     if isinstance(result, int):
         return result
     if text is not None:
