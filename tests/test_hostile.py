@@ -83,7 +83,6 @@ FILE_CASES = [
     ("off_truncated", "trunc.off", off(points="0 0 0 1\n1 0 0 1\n", tets="", header="4 1"), r":3: truncated"),
     ("off_extra_tets", "extra.off", off(tets=GOOD_TETS + "0 1 2 4\n", header="5 2"), r":9: header declares 5 vertices and 2 tets, but 1 more"),
     ("off_nan_point", "nanpt.off", off(points=CUBE_PTS.replace("1 0 0 1", "nan 0 0 1")), r":3: point 1 has a NaN"),
-    ("off_inf_scalar", "infs.off", off(points=CUBE_PTS.replace("0 1 0 2", "0 1 0 inf")), r":4: point field 'scalar' is NaN or infinite at point 2"),
     ("off_huge_coords", "huge.off", off(points=CUBE_PTS.replace("1 1 1 4", "1e300 1e300 1e300 4")), r":6: point 4 has a coordinate beyond"),
     # one tet twice: no face is shared by three cells, so only the duplicate check sees it
     ("off_duplicate_tet", "dup.off", off(points=CUBE_PTS[:-8], tets="0 1 2 3\n0 1 2 3\n"),
@@ -100,8 +99,6 @@ FILE_CASES = [
     ("off_newline_name", "bad\nname.off", off(header="9 9"), r":\d+: truncated"),
     ("off_garbage", "garbage.off", b"4 1\n0 0 0\n1 x 0\n0 1 0\n0 0 1\n0 1 2 3\n", r":3: cannot parse 'x'"),
     ("vtu_nan_point", "nan.vtu", vtu_xml(points="0 0 0 1 0 0 0 nan 0 0 0 1"), r": point 2 has a NaN"),
-    ("vtu_nan_field", "nanf.vtu", vtu_xml(point_data='<PointData><DataArray type="Float64" Name="T" format="ascii">1 2 nan 4</DataArray></PointData>\n'),
-     r": point field 'T' is NaN or infinite at point 2"),
     ("vtu_zlib_bomb", "bomb.vtu", vtu_zlib_bomb(), r": compressed data expands to more than"),
     ("vtu_float_connectivity", "fconn.vtu", vtu_xml(conn="0 1 2.5 3", conn_type="Float64"), r": cell 0 has a non-integer vertex index"),
     ("vtu_4d_points", "p4.vtu", vtu_xml(points="0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 0", ncomp=4), r": points have 4 coordinates"),
@@ -119,7 +116,30 @@ FILE_CASES = [
     ("vtk_penta_prism", "penta.vtk",
      vtk_legacy(cells="4 0 1 2 3\n10 0 1 2 3 4 0 1 2 3 4", types="10\n15", ncells=2, size=16), r": cannot be read as vtk: unsupported cell type 'penta_prism'"),
     ("vtk_garbage", "junk.vtk", b"# vtk DataFile Version 3.0\nv\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 5 double\n1 2\n", r": cannot be read as vtk"),
+    ("folder", "folder.off", lambda p: p.mkdir(), r": is a folder, not a mesh file"),
+    ("fifo", "fifo.vtu", lambda p: os.mkfifo(p), r": file is empty"),
+    ("vtu_xml_bomb", "laughs.vtu", ('<?xml version="1.0"?>\n<!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">'
+                                    + "".join(f'<!ENTITY {c} "{("&" + p + ";") * 10}">' for p, c in zip("abcdefgh", "bcdefghi"))
+                                    + ']>\n<VTKFile type="UnstructuredGrid">&i;</VTKFile>\n').encode(), r": cannot be read as vtu"),
+    ("node_without_ele", "lonely.node", b"4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n", r": cannot be read as tetgen"),
+    ("symlink_loop", "loop.off", lambda p: p.symlink_to(p), r": cannot open: Too many levels of symbolic links"),
+    ("vtu_huge_count", "count.vtu", vtu_xml(npts=10 ** 12), r": cannot be read as vtu"),
+    ("medit_huge_count", "count.mesh", b"MeshVersionFormatted 2\nDimension 3\nVertices\n999999999\n0 0 0 0\nEnd\n",
+     r": cannot be read as medit"),
     ("msh_garbage", "junk.msh", b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n99999999\n", r": cannot be read as gmsh"),
+]
+
+
+# Non-finite field values: the field is dropped with one warning line naming the file (and
+# line), the mesh loads, and the JSON stays strict JSON.
+FIELD_CASES = [
+    ("off_inf_scalar", "infs.off", off(points=CUBE_PTS.replace("0 1 0 2", "0 1 0 inf")), "scalar",
+     r":4: point field 'scalar' dropped: NaN or infinite at point 2 \(1 such values\)"),
+    ("vtu_nan_field", "nanf.vtu", vtu_xml(point_data='<PointData><DataArray type="Float64" Name="T" format="ascii">1 2 nan 4</DataArray>'
+                                                     '<DataArray type="Float64" Name="ok" format="ascii">1 2 3 4</DataArray></PointData>\n'),
+     "T", r": point field 'T' dropped: NaN or infinite at point 2"),
+    ("vtu_nan_cell_field", "nanc.vtu", vtu_xml(point_data='<CellData><DataArray type="Float64" Name="p" format="ascii">inf</DataArray></CellData>\n'),
+     "p", r": cell field 'p' dropped: NaN or infinite at cell 0"),
 ]
 
 
@@ -281,6 +301,8 @@ def argument_cases(tmp: Path, mesh: Path, out: Path):
     link_npy.symlink_to(mesh)
     link_glb = out / "link.glb"
     link_glb.symlink_to(mesh)
+    hard = out / "hard.png"
+    os.link(mesh, hard)
     a_file = out / "plain_file"
     a_file.write_text("x")
     render = lambda *a: ["render", m, *a] + ([] if "--out" in a else ["--out", img]) + (
@@ -319,6 +341,7 @@ def argument_cases(tmp: Path, mesh: Path, out: Path):
         (render("--size", "0", "10"), r"--size 0 10"),
         (render("--size", "x", "10"), r"argument --size: invalid int value"),
         (render("--out", str(link)), r"is the input file"),
+        (render("--out", str(hard)), r"is the input file"),
         (render("--out", str(out / "x.jpg")), r"must end in .png or .exr"),
         (render("--out", str(out / ("n" * 300 + ".png"))), r"longer than 255 bytes"),
         (render("--out", str(a_file / "x.png")), r"is a file, not a folder"),
@@ -350,8 +373,29 @@ def test_bad_arguments_refused_before_any_work(tmp_path):
     results = run_calls([argv for argv, _ in cases], tmp_path)
     all_refused(results, [pattern for _, pattern in cases])
     assert checksums(src) == before
-    assert sorted(p.name for p in out.iterdir()) == sorted(["link.png", "link.npy", "link.glb", "plain_file",
+    assert sorted(p.name for p in out.iterdir()) == sorted(["link.png", "link.npy", "link.glb", "hard.png", "plain_file",
                                                             "dir.png", "adir.glb"])
+
+
+def test_non_finite_fields_are_dropped_with_a_warning(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    paths = {}
+    for name, fname, content, _, _ in FIELD_CASES:
+        paths[name] = src / fname
+        paths[name].write_bytes(content)
+    before = checksums(src)
+    results = run_calls([["info", str(p)] for p in paths.values()], tmp_path)
+    for r, (name, _, _, field, pattern) in zip(results, FIELD_CASES):
+        assert r["traceback"] is None and r["rc"] == 0, r
+        def refuse(c):
+            raise AssertionError(f"{c} in the JSON")
+        info = json.loads(r["stdout"], parse_constant=refuse)
+        assert field not in info["fields"] and info["tets"] == (2 if name.startswith("off") else 1)
+        lines = r["stderr"].splitlines()
+        assert len(lines) == 1 and re.match("^warning: " + escaped(paths[name]) + pattern, lines[0]), lines
+    assert "ok" in json.loads(results[1]["stdout"])["fields"]  # the other field stays
+    assert checksums(src) == before
 
 
 def test_real_processes_exit_2(hostile_files, tmp_path):
@@ -446,12 +490,14 @@ def test_batch_reports_every_bad_file_and_goes_on(hostile_files, tmp_path):
     _, paths = hostile_files
     folder = tmp_path / "in"
     folder.mkdir()
-    for name in ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb", "vtu_duplicate_hex", "off_extra_tets"):
-        os.link(paths[name], folder / paths[name].name)
+    names = ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb", "vtu_duplicate_hex", "off_extra_tets",
+             "folder", "fifo", "symlink_loop", "vtu_unknown_type")
+    for name in names:
+        fname, content = next((f, c) for n, f, c, _ in FILE_CASES if n == name)
+        content(folder / fname) if callable(content) else (folder / fname).write_bytes(content)
     write_mesh(make_sample("cube_grid", 1), folder / "zz_good.off")
     before = checksums(folder)
-    expect = _cli_lines({n: folder / paths[n].name for n in ("off_duplicate_tet", "off_nan_point", "vtu_zlib_bomb",
-                                                             "vtu_duplicate_hex", "off_extra_tets")}, tmp_path)
+    expect = _cli_lines({n: folder / paths[n].name for n in names}, tmp_path)
     out = tmp_path / "out"
     res = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "batch", "--input", str(folder), "--output", str(out),
                           "--frames", "1", "--size", "8", "8", "--candidates", "2"],
@@ -466,3 +512,23 @@ def test_batch_reports_every_bad_file_and_goes_on(hostile_files, tmp_path):
     assert sorted(errors) == sorted(expect.values())
     assert "error" not in by_file["zz_good.off"] and by_file["zz_good.off"]["tets"] == 6
     assert checksums(folder) == before
+
+
+@pytest.mark.blender
+def test_batch_refuses_outputs_that_are_inputs(tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    mesh = folder / "cube.off"
+    write_mesh(make_sample("cube_grid", 1), mesh)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "cube_000.png").symlink_to(mesh)  # the first frame would overwrite the mesh
+    os.link(mesh, out / "cube_exterior.glb")
+    before = checksums(folder)
+    res = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "batch", "--input", str(folder), "--output", str(out),
+                          "--frames", "1", "--size", "8", "8"], capture_output=True, text=True, cwd=ROOT, timeout=900)
+    errors = [ln for ln in res.stderr.splitlines() if ln.startswith("error: ")]
+    assert res.returncode == 2 and len(errors) == 1, res.stderr[-2000:]
+    assert re.fullmatch(f"error: --output {re.escape(str(out))}: cube_(000.png|exterior.glb) there is \\(or links to\\) an "
+                        "input mesh; refusing to overwrite it", errors[0]), errors
+    assert checksums(folder) == before and not (out / "report.json").exists()
