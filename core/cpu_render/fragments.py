@@ -61,8 +61,8 @@ def resolve_field(mesh, field) -> str:
             raise ValueError("the mesh has no scalar field to render")
         field = names[0]
     if field not in names:
-        raise ValueError(f"no field {field!r} on the mesh; it has point fields {sorted(mesh.point_data)} "
-                         f"and cell fields {sorted(mesh.cell_data)}")
+        raise ValueError(f"no point field or cell field {field!r} on the mesh; it has point fields "
+                         f"{sorted(mesh.point_data)} and cell fields {sorted(mesh.cell_data)}")
     return field
 
 
