@@ -53,9 +53,19 @@ for f in (1, 2, 3, 2):
     fields.append([float(cur.cell_data[field][:5].sum()) if field in cur.cell_data else float(cur.point_data[field][:5].sum())])
 same = (stor.load_convexification(ob.data) is conv0 and vs.object_graph(ob) is graph0
         and int(ob.data[stor.VERSION_KEY]) == version0)
+# interpolation: frame 1.5 (frames per step 1) blends steps 0 and 1 half and half
+import numpy as np
+series = ser.get_series(ob)
+f0, f1 = (np.array(series.step_mesh(k).cell_data[field]) for k in (0, 1))
+ob.tetra_series.interpolate = True
+bpy.context.scene.frame_set(1, subframe=0.5)
+mid = ser.current_mesh(ob).cell_data[field]
+interp_err = float(np.abs(mid - 0.5 * (f0 + f1)).max())
+ob.tetra_series.interpolate = False
 bpy.context.scene.frame_set(1)
 bpy.ops.wm.save_as_mainfile(filepath=blend)
 report({"object": ob.name, "steps": ob.tetra_series.n_steps, "fields": fields, "same_geometry_data": same,
+        "interp_err": interp_err, "interp_range": float(np.abs(f0 - f1).max()),
         "meta_storage": json.loads(ob.data[ser.META_KEY])["storage"],
         "field_list": sorted(m.field_names)})
 '''
@@ -113,6 +123,7 @@ def test_packed_series_renders_frames_like_the_cli_without_sources(blender_zip, 
     f = [v[0] for v in got["fields"]]
     assert f[0] != f[1] != f[2] and f[3] == f[1]
     assert got["same_geometry_data"]
+    assert got["interp_err"] < 1e-12 and got["interp_range"] > 0.01  # blended, and the steps differ
     # "another machine": the step files are gone from where the .blend saw them
     moved = tmp_path / "elsewhere"
     shutil.move(str(tmp_path / "src"), str(moved))
