@@ -218,9 +218,13 @@ def import_series(op, context, path: str, sequence: bool, packed: bool, field: s
     s = Series.open(path, sequence=sequence)
     wm = context.window_manager
     n = len(s)
-    wm.progress_begin(0, 2 * n if packed else n)
+    wm.progress_begin(0, n)
     try:
-        s.scan(progress=lambda d, _n: wm.progress_update(d))
+        # One pass over the files: packing reads (and checks) every step, as scan does. The
+        # blobs are what the .blend will hold anyway.
+        blobs = list(iter_packed(s, progress=lambda d, _n: wm.progress_update(d))) if packed else None
+        if not packed:
+            s.scan(progress=lambda d, _n: wm.progress_update(d))
         base = s.step_mesh(0)
         name = Path(path).stem.rstrip("._-0123456789") or Path(path).stem
         ob = create_object(context, base, name, field)
@@ -229,8 +233,9 @@ def import_series(op, context, path: str, sequence: bool, packed: bool, field: s
         meta = {"source": str(path), "storage": "packed" if packed else "relative", "ranges": ranges,
                 "steps": [{"time": st.time, "file": str(st.path) if packed else _rel(str(st.path))} for st in s.steps]}
         if packed:
-            for kind, key, blob in iter_packed(s, progress=lambda d, _n: wm.progress_update(n + d)):
+            for kind, key, blob in blobs:
                 me[(GEO_PREFIX if kind == "geometry" else STEP_PREFIX) + str(key)] = blob
+            del blobs
         me[META_KEY] = json.dumps(meta)
         me[BASE_KEY] = s.geometry_key(0)
     finally:
