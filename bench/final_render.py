@@ -41,7 +41,7 @@ def main(argv=None):
     from frame import cube_grid
 
     tetra_convexify.register()
-    from tetra_convexify.operators.import_mesh import create_object
+    from tetra_convexify.operators.tetra_object import create_object
 
     n = 12 if a.quick else 26
     mesh = cube_grid(n)

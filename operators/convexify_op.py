@@ -3,7 +3,6 @@ thread with progress in the status bar; Esc cancels; in background mode it runs 
 from __future__ import annotations
 
 import threading
-import time
 
 import bpy
 

@@ -5,47 +5,15 @@ import os
 import warnings
 
 import bpy
-import numpy as np
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..core.errors import MeshError
 from ..core.mesh.readers import SUPPORTED_EXTENSIONS, MeshWarning, read_mesh
-from . import storage
-from .blender_mesh import triangle_mesh
+from .tetra_object import create_object
 from .safety import reported
 
 GLOB = ";".join(f"*{e}" for e in SUPPORTED_EXTENSIONS + (".pvd", ".series"))
-
-
-def surface_mesh(name: str, mesh) -> bpy.types.Mesh:
-    """A Blender mesh of the boundary surface with every point field as a float attribute."""
-    used, inverse = np.unique(mesh.boundary_faces, return_inverse=True)
-    me = triangle_mesh(name, mesh.points[used], inverse.reshape(-1, 3),
-                       {k: v[used] for k, v in mesh.point_data.items()}, validate=True)
-    _cell_attributes(me, mesh)
-    return me
-
-
-def create_object(context, mesh, name: str, field: str | None = None) -> bpy.types.Object:
-    me = surface_mesh(name, mesh)
-    storage.store_mesh(me, mesh)
-    ob = bpy.data.objects.new(name, me)
-    context.collection.objects.link(ob)
-    s = ob.tetra
-    s.is_tetra = True
-    from . import preferences
-
-    prefs = preferences.get(context)
-    if prefs is not None:  # new objects start from the add-on's defaults
-        s.candidates, s.table_resolution = prefs.candidates, prefs.table_resolution
-    if mesh.field_names:
-        s.field = field if field in mesh.field_names else mesh.field_names[0]
-        lo, hi = mesh.field_range(s.field)
-        s.range_min, s.range_max = lo, hi if hi > lo else lo + 1.0
-    diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-    s.density = 4.0 / max(diag, 1e-12)  # about e^-4 through the whole mesh at full density
-    return ob
 
 
 def _one_line(text) -> str:
@@ -162,13 +130,6 @@ def _import_series(op, context, path):
     except Exception as e:  # never a traceback in the UI
         op.report({"ERROR"}, f"{path}: could not import the series: {type(e).__name__}: {e}")
     return None
-
-
-def _cell_attributes(me, mesh):
-    """Cell fields on the boundary faces (each face shows its tet's value)."""
-    for fname, values in mesh.cell_data.items():
-        attr = me.attributes.new(name=fname[:63], type="FLOAT", domain="FACE")
-        attr.data.foreach_set("value", values[mesh.boundary_tet].astype(np.float32))
 
 
 class IO_FH_tetra(bpy.types.FileHandler):

@@ -8,7 +8,6 @@ import os
 import bpy
 import numpy as np
 
-from . import storage
 from .storage import NeedsActiveTetra, active_tetra
 from .safety import reported
 

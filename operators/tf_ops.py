@@ -5,7 +5,6 @@ import bpy
 import numpy as np
 
 from ..core.optics.transfer import PRESETS
-from . import storage
 from .storage import NeedsActiveTetra, active_tetra
 from .safety import reported
 from .volume_source import refresh_object

@@ -64,7 +64,7 @@ def object_field(ob, mesh):
 
 def display_mesh(ob):
     """The mesh the object shows: the current step of a series, else the stored mesh."""
-    from .series import current_mesh, is_series
+    from .series_state import current_mesh, is_series
 
     if is_series(ob):
         m = current_mesh(ob)
@@ -75,7 +75,7 @@ def display_mesh(ob):
 
 def data_range(ob, mesh, field):
     """The field's range over everything the object can show (a whole series)."""
-    from .series import series_range
+    from .series_state import series_range
 
     r = series_range(ob, field)
     lo, hi = mesh.field_range(field)

@@ -3,10 +3,12 @@
 Hand-made meshes with convexifications known by construction, random views, and the
 oriented-edge invariant of a sort. Test modules import from here, never from each other.
 """
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
+from tetra_convexify.core.optics.transfer import TransferFunction
 from tetra_convexify.core.visibility.mpvo import oriented_edges
 from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
 from tetra_convexify.sample_scenes.generators import make_oring_seam
@@ -60,3 +62,18 @@ def assert_respects_edges(graph, res, view, exempt_groups=True):
     b, f = behind[tt], front[tt]
     same = (gid[b] >= 0) & (gid[b] == gid[f])
     assert np.all(pos[b][~same] < pos[f][~same])
+
+
+# ---- the GPU tests' shared setup (tests/gpu_scripts/render_jobs.py runs in Blender) ----------
+ROOT = Path(__file__).resolve().parents[1]
+GPU_SCRIPT = ROOT / "tests" / "gpu_scripts" / "render_jobs.py"
+GPU_MEAN_BOUND = 1.0 / 255  # GPU against the CPU reference: mean and 99th-percentile bounds
+GPU_P99_BOUND = 4.0 / 255
+GPU_TF = TransferFunction([[0.0, 0.1, 0.3, 1.0, 0.2], [0.45, 0.2, 1.0, 0.4, 1.5], [0.6, 1.0, 0.9, 0.1, 0.4],
+                           [1.0, 1.0, 0.2, 0.1, 2.5]], range=(0.0, 1.0))
+
+
+def error_stats(a, b):
+    """(mean, 99th percentile, max) of |a - b|."""
+    e = np.abs(a - b).ravel()
+    return float(e.mean()), float(np.percentile(e, 99)), float(e.max())

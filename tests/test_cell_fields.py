@@ -19,12 +19,11 @@ from tetra_convexify.core.cpu_render.compositor import render_order
 from tetra_convexify.core.cpu_render.reference_render import render_exact
 from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.core.optics.preintegrate import default_ref_length, preintegrate
-from tetra_convexify.core.optics.transfer import TransferFunction
 from tetra_convexify.core.visibility.sort import sort_view
 from tetra_convexify.core.visibility.sortgraph import build_sort_graph
 from tetra_convexify.sample_scenes.gen_grid import grid_point_shape, hex_tets
 
-from test_gpu_render import MEAN_BOUND, P99_BOUND, ROOT, SCRIPT, TF, _error_stats
+from helpers import GPU_MEAN_BOUND as MEAN_BOUND, GPU_P99_BOUND as P99_BOUND, GPU_SCRIPT as SCRIPT, GPU_TF as TF, ROOT, error_stats
 
 N = (4, 3, 5)  # voxels along x, y, z
 H_VOX = 0.25
@@ -79,7 +78,7 @@ def test_table_compositor_agrees_on_a_cell_field():
     order = sort_view("nc", mesh, build_sort_graph(mesh, None), eye=cam.eye).order
     ref = render_exact(mesh, cam, tf, field="c")
     got = render_order(mesh, cam, tf, order, field="c", resolution=(128, 64))
-    mean, p99, _ = _error_stats(got, ref)
+    mean, p99, _ = error_stats(got, ref)
     assert ref[..., 3].max() > 0.3
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255)
 
@@ -122,7 +121,7 @@ def test_gpu_cell_field_matches_cpu(gpu_cells, name):
     light = None if name == "ambient" else Light(LIT["ambient"], LIT["diffuse"], LIT["specular"], LIT["exponent"])
     ref = render_exact(mesh, cam, TF, light=light, field="f", specular="model")
     assert ref[..., 3].max() > 0.3
-    mean, p99, mx = _error_stats(img[name], ref)
+    mean, p99, mx = error_stats(img[name], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     # the GPU did not draw the smooth (interpolated) field instead
     smooth = render_exact(mesh, cam, TF, light=light, field="f", interpolate_cells=True, specular="model")

@@ -35,7 +35,7 @@ import numpy as np
 cfg = json.loads(ARGS[0])
 P = ADDON
 TetMesh = importlib.import_module(P + ".core.mesh.tetmesh").TetMesh
-create_object = importlib.import_module(P + ".operators.import_mesh").create_object
+create_object = importlib.import_module(P + ".operators.tetra_object").create_object
 volume_source = importlib.import_module(P + ".operators.volume_source")
 final = importlib.import_module(P + ".operators.final_render")
 

@@ -17,7 +17,6 @@ import itertools
 import pickle
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,14 +26,12 @@ from tetra_convexify.core.optics.preintegrate import default_ref_length, integra
 from tetra_convexify.core.mesh.tetmesh import FACE_VERTS, TetMesh, signed_volumes
 from tetra_convexify.core.optics.transfer import TransferFunction
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "tests" / "gpu_scripts" / "render_jobs.py"
+from helpers import GPU_MEAN_BOUND as MEAN_BOUND, GPU_P99_BOUND as P99_BOUND, GPU_SCRIPT as SCRIPT, GPU_TF as TF, ROOT, error_stats
+
 W, H = 64, 64
 FOV = 30.0
 
 # Error bounds on premultiplied RGBA in [0, 1] (all channels, all pixels), GPU vs exact CPU.
-MEAN_BOUND = 1.0 / 255
-P99_BOUND = 4.0 / 255
 
 
 # ----------------------------------------------------------------------------- meshes
@@ -261,16 +258,9 @@ def mpvo_nc(mesh, eye, direction=None):
 
 
 # ----------------------------------------------------------------------------- fixtures
-TF = TransferFunction([[0.0, 0.1, 0.3, 1.0, 0.2], [0.45, 0.2, 1.0, 0.4, 1.5], [0.6, 1.0, 0.9, 0.1, 0.4],
-                       [1.0, 1.0, 0.2, 0.1, 2.5]], range=(0.0, 1.0))
 AMBIENT = dict(ambient=1.0, diffuse=0.0, specular=0.0, exponent=16.0)
 LIT = dict(ambient=0.4, diffuse=0.8, specular=0.6, exponent=8.0)
 FIXED = dict(ambient=0.2, diffuse=1.0, specular=0.8, exponent=16.0, direction=(0.3, -0.8, 0.6))
-
-
-def _error_stats(a, b):
-    e = np.abs(a - b).ravel()
-    return float(e.mean()), float(np.percentile(e, 99)), float(e.max())
 
 
 class Scene:
@@ -352,7 +342,7 @@ def test_gpu_matches_exact_reference_ambient(gpu):
     sc, img = gpu
     ref = exact_image(sc.convex, sc.grads["convex"], sc.v_convex, TF, AMBIENT)
     assert ref[..., 3].max() > 0.5 and (ref[..., 3] > 0.01).mean() > 0.2  # a real image
-    mean, p99, mx = _error_stats(img["convex_ambient"], ref)
+    mean, p99, mx = error_stats(img["convex_ambient"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
 
 
@@ -368,7 +358,7 @@ def test_fixed_specular_weight_moves_the_highlight(gpu):
 def test_gpu_matches_exact_reference_lit(gpu):
     sc, img = gpu
     ref = exact_image(sc.convex, sc.grads["convex"], sc.v_convex, TF, LIT)
-    mean, p99, mx = _error_stats(img["convex_lit"], ref)
+    mean, p99, mx = error_stats(img["convex_lit"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     # lighting really changed the picture (else the test above proves little)
     assert np.abs(img["convex_lit"] - img["convex_ambient"]).max() > 0.05
@@ -383,7 +373,7 @@ def test_wrong_order_differs_where_cpu_compositor_predicts(gpu):
     right = np.abs(pred - ref).max(-1) < 1e-9
     assert wrong.sum() >= 20, "test view does not expose the MPVO-NC error"
     # the GPU follows the order it was given: it matches the prediction, not the truth
-    mean, p99, _ = _error_stats(gpu_nc, pred)
+    mean, p99, _ = error_stats(gpu_nc, pred)
     assert mean < MEAN_BOUND and p99 < P99_BOUND
     gpu_err = np.abs(gpu_nc - ref).max(-1)
     assert np.mean(gpu_err[wrong] > 4 / 255) > 0.95
@@ -393,7 +383,7 @@ def test_wrong_order_differs_where_cpu_compositor_predicts(gpu):
 def test_cyclic_group_drawn_exactly_by_peeling(gpu):
     sc, img = gpu
     ref = exact_image(sc.concave, sc.grads["concave"], sc.v_concave, TF, AMBIENT)
-    mean, p99, mx = _error_stats(img["concave_group"], ref)
+    mean, p99, mx = error_stats(img["concave_group"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     # and it repaired exactly the pixels the wrong order spoils
     assert np.abs(img["concave_nc"] - ref).max() > 8 / 255
@@ -403,7 +393,7 @@ def test_imaginary_cells_leave_no_trace(gpu):
     sc, img = gpu
     real = TetMesh(sc.convex.points, sc.convex.tets[sc.imag_mask], point_data=sc.convex.point_data)
     ref = exact_image(real, sc.grads["convex"], sc.v_convex, TF, AMBIENT)
-    mean, p99, mx = _error_stats(img["convex_imaginary"], ref)
+    mean, p99, mx = error_stats(img["convex_imaginary"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     assert np.abs(img["convex_imaginary"] - img["convex_ambient"]).max() > 0.05
     # imaginary ids beyond the tets: image identical to drawing the real order alone
@@ -414,14 +404,14 @@ def test_orthographic_lit_matches_reference(gpu):
     sc, img = gpu
     ref = exact_image(sc.convex, sc.grads["convex"], sc.v_ortho, TF, LIT)
     assert (ref[..., 3] > 0.01).mean() > 0.2
-    mean, p99, mx = _error_stats(img["convex_ortho_lit"], ref)
+    mean, p99, mx = error_stats(img["convex_ortho_lit"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
 
 
 def test_fixed_light_matches_reference(gpu):
     sc, img = gpu
     ref = exact_image(sc.convex, sc.grads["convex"], sc.v_convex, TF, FIXED)
-    mean, p99, mx = _error_stats(img["convex_fixed_light"], ref)
+    mean, p99, mx = error_stats(img["convex_fixed_light"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     assert np.abs(img["convex_fixed_light"] - img["convex_lit"]).max() > 0.05
 
@@ -436,7 +426,7 @@ def test_diffuse_term_matches_reference(gpu):
     sc, img = gpu
     light = dict(ambient=0.0, diffuse=1.0, specular=0.0, exponent=8.0)
     ref = exact_image(sc.convex, sc.grads["convex"], sc.v_convex, TF, light)
-    mean, p99, mx = _error_stats(img["diffuse_only"], ref)
+    mean, p99, mx = error_stats(img["diffuse_only"], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     # alpha does not depend on lighting
     assert np.abs(img["diffuse_only"][..., 3] - img["convex_ambient"][..., 3]).max() < 1e-6
@@ -662,13 +652,13 @@ def test_several_groups_in_one_view_match_cpu(samples):
     ref = render_exact(mesh, cam, tf, light, field=field)
     cpu = render_order(mesh, cam, tf, res.order, res.group_spans[::-1], light, field=field)
     assert ref[..., 3].max() > 0.3
-    mean, p99, mx = _error_stats(cpu, ref)  # the CPU compositor, spans in any order
+    mean, p99, mx = error_stats(cpu, ref)  # the CPU compositor, spans in any order
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     no_groups = render_order(mesh, cam, tf, res.order, None, light, field=field)
     assert np.abs(no_groups - ref).max() > 8 / 255  # the groups' order matters in this view
     for name in ("four_pinwheels", "four_pinwheels_spans_reversed"):
         for truth in (ref, cpu):
-            mean, p99, mx = _error_stats(img[name], truth)
+            mean, p99, mx = error_stats(img[name], truth)
             assert mean < MEAN_BOUND and p99 < P99_BOUND and mx < 6 / 255, (name, mean * 255, p99 * 255, mx * 255)
         groups, layers, most, cut = img[name + "__peel"]
         assert groups == len(res.group_spans) and cut == 0 and most >= 2
@@ -705,7 +695,7 @@ def test_sample_matches_core_reference(samples, name):
     mesh, field, tf, cam, light = cases[name]
     ref = render_exact(mesh, cam, tf, light, field=field)
     assert ref[..., 3].max() > 0.1, "sample view shows nothing"
-    mean, p99, mx = _error_stats(img[name], ref)
+    mean, p99, mx = error_stats(img[name], ref)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
 
 
@@ -723,7 +713,7 @@ def test_sample_wrong_order_matches_core_compositor(samples):
     pred = render_order(mesh, cam, tf, order, None, light, field=field)
     ref = render_exact(mesh, cam, tf, light, field=field)
     gpu_img = img["cavity_sphere_wrong"]
-    mean, p99, mx = _error_stats(gpu_img, pred)
+    mean, p99, mx = error_stats(gpu_img, pred)
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255, mx * 255)
     wrong = np.abs(pred - ref).max(-1) > 8 / 255
     assert wrong.sum() >= 20

@@ -22,7 +22,7 @@ import importlib, json
 import numpy as np
 P = ADDON
 TetMesh = importlib.import_module(P + ".core.mesh.tetmesh").TetMesh
-create_object = importlib.import_module(P + ".operators.import_mesh").create_object
+create_object = importlib.import_module(P + ".operators.tetra_object").create_object
 gen = importlib.import_module(P + ".sample_scenes.gen_blocks")
 out = {}
 for ob in list(bpy.data.objects):
