@@ -15,12 +15,18 @@ import numpy as np
 def gather_ranges(ptr: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     """Concatenated index ranges ptr[v]:ptr[v+1] for v in ``nodes``."""
     st = ptr[nodes]
-    ln = ptr[nodes + 1] - st
-    cs = np.cumsum(ln)
+    return expand_ranges(st, ptr[nodes + 1] - st, dtype=ptr.dtype)
+
+
+def expand_ranges(starts: np.ndarray, lengths: np.ndarray, dtype=np.int64) -> np.ndarray:
+    """Concatenated index ranges starts[i]:starts[i]+lengths[i] (the CSR expansion);
+    ``expand_ranges(0, lengths)`` ranks each item within its group."""
+    lengths = np.asarray(lengths)
+    cs = np.cumsum(lengths)
     total = int(cs[-1]) if len(cs) else 0
     if total == 0:
-        return np.zeros(0, dtype=ptr.dtype)
-    return np.repeat(st - (cs - ln), ln) + np.arange(total, dtype=ptr.dtype)
+        return np.zeros(0, dtype=dtype)
+    return np.repeat(starts - (cs - lengths), lengths) + np.arange(total, dtype=dtype)
 
 
 def csr(n: int, src: np.ndarray, dst: np.ndarray):

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from tetra_convexify.core.convexify.exterior import exterior_volume, folded_faces
-from tetra_convexify.core.geometry.hull import closed_volume, convex_hull
+from tetra_convexify.core.geometry.hull import convex_hull
+from tetra_convexify.core.geometry.surfaces import surface_volume
 from tetra_convexify.core.mesh.readers import build_mesh
 from tetra_convexify.core.mesh.tetmesh import FACE_VERTS, TetMesh, signed_volumes
 from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
@@ -102,7 +103,7 @@ def test_convex_hull_contains_every_point_of_near_degenerate_sets(offset):
         assert (outside, closed, inputs) == (0, True, True), name
     # coplanar points add nothing: a cube grid's hull is its 12 corner triangles
     v, tr = convex_hull(grid + offset)
-    assert len(tr) == 12 and closed_volume(v, tr) == pytest.approx(125.0, rel=1e-13)
+    assert len(tr) == 12 and surface_volume(v, tr) == pytest.approx(125.0, rel=1e-13)
 
 
 def test_convex_hull_rejects_bad_points():

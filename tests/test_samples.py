@@ -320,7 +320,8 @@ def test_cavity_sphere_volume_within_inscribed_bounds():
 @pytest.mark.parametrize("size", [3, 4])
 def test_cavity_sphere_surfaces_are_convex(size):
     """Outer surface = its own convex hull, cavity = a convex hole (one imaginary cell)."""
-    from tetra_convexify.core.geometry.hull import closed_volume, convex_hull
+    from tetra_convexify.core.geometry.hull import convex_hull
+    from tetra_convexify.core.geometry.surfaces import surface_volume as closed_volume
 
     m = make_sample("cavity_sphere", size)
     faces = m.boundary_faces

@@ -1,10 +1,11 @@
-"""Invariants of a convexification (issue 3, item 4), as one reusable check.
+"""Invariants of a convexification, as one reusable check.
 
 ``check_convexification(mesh, conv)`` returns the problems it finds (empty when valid):
 cells convex and closed, interior-disjoint (manifold3d union volume equals the sum),
 volumes adding up to container minus mesh, every boundary triangle not on the container
 exactly covered by cells, every face fully accounted for by boundary triangles, the
-container and matching cut faces of the cells across it.
+container and matching cut faces of the cells across it. Its tolerances are its own (an
+independent judge of what the construction's tolerances produce).
 """
 from __future__ import annotations
 
@@ -12,7 +13,13 @@ import numpy as np
 
 from .contacts import on_container as triangles_on_container
 from .result import CUT, Convexification
-from ..graph import _pair_join
+from ..geometry.triangles import triangle_areas
+from ..graph import _pair_join, expand_ranges
+
+UNIT_RTOL = 1e-9        # face normals are unit length to this
+PROBE_RTOL = 1e-6       # a seam probe sits this far (times the diagonal) in front of a triangle
+AREA_FLOOR_RTOL = 1e-12  # area differences below this times the diagonal squared are rounding
+BALANCE_FACTOR = 10     # area balances hold to this times gtol
 
 
 def _rows(offsets: np.ndarray) -> np.ndarray:
@@ -41,7 +48,7 @@ def _box_pairs(lo: np.ndarray, hi: np.ndarray, tol: float):
     start = np.arange(len(order)) + 1
     cnt = np.maximum(end - start, 0)
     i = np.repeat(np.arange(len(order)), cnt)
-    j = np.repeat(start, cnt) + (np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt))
+    j = expand_ranges(start, cnt)
     a, b = order[i], order[j]
     ok = np.all((np.minimum(hi[a], hi[b]) - np.maximum(lo[a], lo[b])) > tol, axis=1)
     return a[ok], b[ok]
@@ -81,15 +88,11 @@ def _overlapping_pairs(conv: Convexification, vcell: np.ndarray, tol: float):
     return out
 
 
-def _tri_areas(conv: Convexification) -> np.ndarray:
-    p = conv.verts[conv.tris]
-    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-
-
 def hull_defects(conv: Convexification, cells: np.ndarray) -> np.ndarray:
     """Hull volume minus cell volume per cell (0 for a convex cell). A loop over the few cells
     the face-plane test flagged; the exact hull (QuickHull alone drops points near a face)."""
-    from ..geometry.hull import closed_volume, convex_hull
+    from ..geometry.hull import convex_hull
+    from ..geometry.surfaces import surface_volume
 
     defect = np.zeros(len(cells))
     for k, c in enumerate(cells):  # the flagged cells only
@@ -98,7 +101,7 @@ def hull_defects(conv: Convexification, cells: np.ndarray) -> np.ndarray:
         except ValueError:
             defect[k] = np.inf  # no exact hull of this degenerate cell: reported, not passed
             continue
-        defect[k] = (closed_volume(hv, ht) if len(ht) else 0.0) - conv.cell_volume[c]
+        defect[k] = (surface_volume(hv, ht) if len(ht) else 0.0) - conv.cell_volume[c]
     return defect
 
 
@@ -136,49 +139,35 @@ def container_volume(mesh, kind: str) -> float:
     return float(np.prod(ext))
 
 
-def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol: float = 1e-5) -> list[str]:
-    """Problems found in ``conv`` as a convexification of ``mesh`` (empty list: valid).
-
-    rtol: relative tolerance of the volume sums; gtol: geometric tolerance relative to
-    the mesh diagonal (convexity, planarity) and relative tolerance of area balances.
-    """
-    problems: list[str] = []
-    scale = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-    tol = gtol * scale
-    n = conv.n_cells
-    cvol = container_volume(mesh, conv.exterior_kind)
-    want = cvol - (mesh.volume - overlap_volume(mesh))
-
-    if n == 0:
-        if want > rtol * cvol:
-            problems.append(f"no cells but the exterior volume is {want:.6g}")
-        return problems
-
-    verts = conv.verts
-    planes = conv.face_planes
-    nrm = np.linalg.norm(planes[:, :3], axis=1)
-    if np.any(np.abs(nrm - 1) > 1e-9):
-        problems.append(f"{int(np.sum(np.abs(nrm - 1) > 1e-9))} face normals are not unit length")
-
-    # convex: every vertex of a cell behind (or on) every face plane of that cell
-    vcell = _rows(conv.cell_vert_offsets)
+def _check_convex(conv, vcell, tol) -> list[str]:
+    """Every vertex of a cell behind (or on) every face plane of that cell; a cell its face
+    planes flag is judged by its hull (see below)."""
+    verts, planes, n = conv.verts, conv.face_planes, conv.n_cells
     fi, vi = _pair_join(conv.face_cell, vcell)
     dist = np.einsum("ij,ij->i", planes[fi, :3], verts[vi]) + planes[fi, 3]
     bad = dist > tol
-    if bad.any():
-        # A face made of a few rounding slivers has a plane set by noise, and the plane of a
-        # tiny tilted triangle sweeps far past a dent a micron deep: a cell flagged by its
-        # face planes is not convex only if its surface reaches more than tol inside its hull,
-        # or its hull holds more than a tol-thin layer over its surface
-        flagged = np.unique(conv.face_cell[fi[bad]])
-        area = np.bincount(_rows(conv.cell_tri_offsets), weights=_tri_areas(conv), minlength=n)[flagged]
-        defect = hull_defects(conv, flagged)
-        depth = hull_depths(conv, flagged)
-        real = (depth > tol) | (defect > tol * area)
-        if real.any():
-            problems.append(f"{int(real.sum())} cells are not convex (their surface up to {depth[real].max():.3g} "
-                            f"inside their hull, hull volume exceeding the cell's by up to {defect[real].max():.3g})")
-    # planar: face loops lie on their planes and turn the way the normal says
+    if not bad.any():
+        return []
+    # A face made of a few rounding slivers has a plane set by noise, and the plane of a
+    # tiny tilted triangle sweeps far past a dent a micron deep: a cell flagged by its
+    # face planes is not convex only if its surface reaches more than tol inside its hull,
+    # or its hull holds more than a tol-thin layer over its surface
+    flagged = np.unique(conv.face_cell[fi[bad]])
+    area = np.bincount(_rows(conv.cell_tri_offsets), weights=triangle_areas(verts, conv.tris), minlength=n)[flagged]
+    defect = hull_defects(conv, flagged)
+    depth = hull_depths(conv, flagged)
+    real = (depth > tol) | (defect > tol * area)
+    if not real.any():
+        return []
+    return [f"{int(real.sum())} cells are not convex (their surface up to {depth[real].max():.3g} "
+            f"inside their hull, hull volume exceeding the cell's by up to {defect[real].max():.3g})"]
+
+
+def _check_faces(conv, tol, scale, gtol):
+    """Face loops planar and turning the way their normals say; cells closed. Returns
+    (problems, loop area vectors, loop areas)."""
+    problems = []
+    verts, planes, n = conv.verts, conv.face_planes, conv.n_cells
     vec, area, f_of = _loop_geometry(conv)
     ld = np.einsum("ij,ij->i", planes[f_of, :3], verts[conv.face_loops]) + planes[f_of, 3]
     if np.any(np.abs(ld) > tol):
@@ -190,11 +179,17 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     closure = np.zeros((n, 3))
     np.add.at(closure, conv.face_cell, vec)
     cell_area = np.bincount(conv.face_cell, weights=area, minlength=n)
-    if np.any(np.linalg.norm(closure, axis=1) > gtol * 10 * cell_area):
-        problems.append(f"{int(np.sum(np.linalg.norm(closure, axis=1) > gtol * 10 * cell_area))} cells are not closed")
+    open_ = np.linalg.norm(closure, axis=1) > gtol * BALANCE_FACTOR * cell_area
+    if np.any(open_):
+        problems.append(f"{int(np.sum(open_))} cells are not closed")
+    return problems, area
 
-    # volumes: from the face loops (divergence theorem) against container minus mesh
-    origin = verts[conv.cell_vert_offsets[:-1]][conv.face_cell]
+
+def _check_volumes(conv, area, want, cvol, rtol) -> list[str]:
+    """Cell volumes from the face loops (divergence theorem) against container minus mesh."""
+    problems = []
+    planes, n = conv.face_planes, conv.n_cells
+    origin = conv.verts[conv.cell_vert_offsets[:-1]][conv.face_cell]
     h = -(planes[:, 3] + np.einsum("ij,ij->i", planes[:, :3], origin))
     vol = np.bincount(conv.face_cell, weights=area * h / 3.0, minlength=n)
     if np.any(vol <= 0):
@@ -203,16 +198,13 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
         problems.append(f"cell volumes sum to {vol.sum():.12g}, container minus mesh is {want:.12g}")
     if abs(conv.exterior_volume - want) > rtol * cvol:
         problems.append(f"stored exterior volume {conv.exterior_volume:.12g} != {want:.12g}")
+    return problems
 
-    # interior-disjoint: every pair of cells with overlapping boxes is separated by a face
-    # plane of one of them; the rare pair that is not gets an exact manifold3d intersection
-    overlap = _overlapping_pairs(conv, vcell, tol)
-    if len(overlap):
-        problems.append(f"{len(overlap)} pairs of cells overlap (largest shared volume "
-                        f"{max(v for _, _, v in overlap):.3g})")
 
-    # boundary coverage: every boundary triangle off the container is covered exactly
-    tri_area = 0.5 * np.linalg.norm(np.cross(*(mesh.points[mesh.boundary_faces[:, i]] - mesh.points[mesh.boundary_faces[:, 0]] for i in (1, 2))), axis=1)
+def _check_coverage(mesh, conv, scale, gtol) -> list[str]:
+    """Every boundary triangle off the container covered exactly; none on it touched."""
+    problems = []
+    tri_area = triangle_areas(mesh.points, mesh.boundary_faces)
     covered = np.bincount(conv.contact_tri, weights=conv.contact_area, minlength=len(tri_area))
     # lying in a container plane to rounding, not merely close to it: nothing is beyond it
     on_container = triangles_on_container(mesh.points, mesh.boundary_faces, conv.container_planes, scale)
@@ -223,19 +215,25 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     if len(cand):
         from ..geometry.surfaces import winding_number
 
-        probe = mesh.points[mesh.boundary_faces[cand]].mean(axis=1) + 1e-6 * scale * mesh.boundary_normals[cand]
+        probe = mesh.points[mesh.boundary_faces[cand]].mean(axis=1) + PROBE_RTOL * scale * mesh.boundary_normals[cand]
         wn = np.array([winding_number(mesh.points, mesh.boundary_faces, p) for p in probe])  # few probes
         seam[cand] = wn > 0.5
     need = ~on_container & ~seam
-    off = np.abs(covered - tri_area) > gtol * 10 * tri_area + 1e-12 * scale * scale
+    off = np.abs(covered - tri_area) > gtol * BALANCE_FACTOR * tri_area + AREA_FLOOR_RTOL * scale * scale
     if np.any(off & need):
         problems.append(f"{int(np.sum(off & need))} boundary triangles are not exactly covered by cells")
     if np.any((covered > 0) & on_container):
         problems.append(f"{int(np.sum((covered > 0) & on_container))} triangles on the container touch cells")
+    return problems
 
-    # every face accounted for: its parts (boundary, container, cut) add up to its area
+
+def _check_parts(conv, area, vcell, tol, scale, gtol) -> list[str]:
+    """Every face's parts add up to its area; cut faces matched across with equal areas;
+    cut_pairs complete and their planes separating the pairs."""
+    problems = []
+    n, verts = conv.n_cells, conv.verts
     parts = np.bincount(_rows(conv.part_offsets), weights=conv.part_area, minlength=len(area))
-    unbal = np.abs(parts - area) > gtol * 10 * area + 1e-12 * scale * scale
+    unbal = np.abs(parts - area) > gtol * BALANCE_FACTOR * area + AREA_FLOOR_RTOL * scale * scale
     if np.any(unbal):
         problems.append(f"{int(np.sum(unbal))} faces are not fully covered by boundary, container or cut faces")
     # cut faces match across: pairs listed both ways with the same area, planes opposite
@@ -249,7 +247,7 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
         problems.append("cut faces are not matched by faces of the cells on the other side")
     elif cutm.any():
         a_t = np.bincount(np.unique(theirs, return_inverse=True)[1].reshape(-1), weights=conv.part_area[cutm])
-        if np.any(np.abs(a_m - a_t) > gtol * 10 * np.maximum(a_m, a_t)):
+        if np.any(np.abs(a_m - a_t) > gtol * BALANCE_FACTOR * np.maximum(a_m, a_t)):
             problems.append("cut face areas differ on the two sides")
     pair_keys = np.sort(conv.cut_pairs, axis=1)
     if len(np.unique(pair_keys[:, 0] * n + pair_keys[:, 1])) * 2 != len(um):
@@ -265,4 +263,40 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
             problems.append("cut_planes do not separate their pairs (normal must point from pair[0] to pair[1])")
     if np.any(conv.contact_area <= 0) or np.any(conv.cut_area <= 0):
         problems.append("interfaces with non-positive area")
+    return problems
+
+
+def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol: float = 1e-5) -> list[str]:
+    """Problems found in ``conv`` as a convexification of ``mesh`` (empty list: valid).
+
+    rtol: relative tolerance of the volume sums; gtol: geometric tolerance relative to
+    the mesh diagonal (convexity, planarity) and relative tolerance of area balances.
+    """
+    problems: list[str] = []
+    scale = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+    tol = gtol * scale
+    cvol = container_volume(mesh, conv.exterior_kind)
+    want = cvol - (mesh.volume - overlap_volume(mesh))
+
+    if conv.n_cells == 0:
+        if want > rtol * cvol:
+            problems.append(f"no cells but the exterior volume is {want:.6g}")
+        return problems
+
+    nrm = np.linalg.norm(conv.face_planes[:, :3], axis=1)
+    if np.any(np.abs(nrm - 1) > UNIT_RTOL):
+        problems.append(f"{int(np.sum(np.abs(nrm - 1) > UNIT_RTOL))} face normals are not unit length")
+    vcell = _rows(conv.cell_vert_offsets)
+    problems += _check_convex(conv, vcell, tol)
+    face_problems, area = _check_faces(conv, tol, scale, gtol)
+    problems += face_problems
+    problems += _check_volumes(conv, area, want, cvol, rtol)
+    # interior-disjoint: every pair of cells with overlapping boxes is separated by a face
+    # plane of one of them; the rare pair that is not gets an exact manifold3d intersection
+    overlap = _overlapping_pairs(conv, vcell, tol)
+    if len(overlap):
+        problems.append(f"{len(overlap)} pairs of cells overlap (largest shared volume "
+                        f"{max(v for _, _, v in overlap):.3g})")
+    problems += _check_coverage(mesh, conv, scale, gtol)
+    problems += _check_parts(conv, area, vcell, tol, scale, gtol)
     return problems

@@ -14,9 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.triangles import triangle_planes
+from .labels import LabelScheme
+from ..geometry.tolerance import COPLANAR_COS, ON_PLANE_RTOL
+from ..geometry.triangles import triangle_areas, triangle_planes
+from ..graph import expand_ranges
 
 SHORT_RTOL = 1e-9  # a triangle whose labelled pieces fall short by more than this gets a fill
+PARALLEL_GRID = 1e-3  # grid spacing of unit normals when pairing nearly parallel ones
 
 
 def _plane_frame(planes: np.ndarray):
@@ -49,7 +53,7 @@ def parallel_pairs(na: np.ndarray, nb: np.ndarray, h: float):
         lo = np.searchsorted(cb, c)
         cnt = np.searchsorted(cb, c, side="right") - lo
         ii.append(np.repeat(np.arange(len(na)), cnt))
-        jj.append(ob[np.repeat(lo, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))])
+        jj.append(ob[expand_ranges(lo, cnt)])
     return np.concatenate(ii), np.concatenate(jj)
 
 
@@ -58,7 +62,7 @@ def on_container(points: np.ndarray, faces: np.ndarray, container_planes: np.nda
     out = np.zeros(len(faces), dtype=bool)
     for j in range(len(container_planes)):  # loop over the few container planes
         d = np.abs(points[faces] @ container_planes[j, :3] + container_planes[j, 3]).max(axis=1)
-        out |= d <= 1e-12 * scale  # in the plane to rounding: 1e-8 inside is exterior left to fill
+        out |= d <= ON_PLANE_RTOL * scale  # in the plane to rounding: 1e-8 inside is exterior left to fill
     return out
 
 
@@ -71,17 +75,18 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     ``cut_planes[id]``); snap_tol: how far the cutting loop moved vertices onto a plane.
     """
     b = n_boundary
+    scheme = LabelScheme(b, cut_base - b)
     tn_all, _, tarea = triangle_planes(verts, tris)
-    bm = labels < b
+    bm = scheme.is_boundary(labels)
     key, inv = np.unique(np.stack([tri_face[bm], labels[bm]], axis=1), axis=0, return_inverse=True)
     key = key.reshape(-1, 2)
     area = np.bincount(inv.reshape(-1), weights=tarea[bm], minlength=len(key)) if len(key) else np.zeros(0)
     p = mesh.points[mesh.boundary_faces]
-    t_area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    t_area = triangle_areas(mesh.points, mesh.boundary_faces)
     labelled = np.bincount(labels[bm], weights=tarea[bm], minlength=b)
     short = np.flatnonzero((labelled < (1 - SHORT_RTOL) * t_area)
                            & ~on_container(mesh.points, mesh.boundary_faces, container_planes, scale))
-    cm = (labels >= cut_base) & (labels < cut_base + 2 * len(cut_planes))
+    cm = scheme.is_cut(labels, len(cut_planes))
     if not len(short) or not cm.any():
         return key, area
     # cutting planes holding a short triangle, every corner within the snaps: such a plane is
@@ -89,7 +94,7 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     pairs_t, pairs_k = [], []
     bn = mesh.boundary_normals[short]
     for sign in (1.0, -1.0):  # a cut's normal may point either way
-        i, k = parallel_pairs(bn, sign * cut_planes[:, :3], 1e-3)
+        i, k = parallel_pairs(bn, sign * cut_planes[:, :3], PARALLEL_GRID)
         dist = np.abs(np.einsum("ckj,cj->ck", p[short[i]], cut_planes[k, :3]) + cut_planes[k, 3:4]).max(axis=1)
         ok = dist <= 4 * snap_tol
         pairs_t.append(short[i[ok]])
@@ -101,7 +106,7 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     # (normals and boxes once per triangle; the pairs only index them, in chunks)
     ctri = np.flatnonzero(cm)
     ctri = ctri[np.einsum("ij,ij->i", tn_all[ctri], tn_all[ctri]) > 0.5]  # skip degenerate ones
-    cid = (labels[ctri] - cut_base) // 2
+    cid = scheme.cut_id(labels[ctri])
     o = np.argsort(cid, kind="stable")
     ctri, cid = ctri[o], cid[o]
     lo = np.searchsorted(cid, pk)
@@ -114,9 +119,9 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     for s0, s1 in zip(starts[:-1], starts[1:]):  # chunks of pairs bound the memory
         c = cnt[s0:s1]
         r = np.repeat(np.arange(s0, s1), c)
-        tau = ctri[np.repeat(lo[s0:s1], c) + (np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c))]
+        tau = ctri[expand_ranges(lo[s0:s1], c)]
         bt = pt[r]
-        ok = (np.einsum("ij,ij->i", tn_all[tau], mesh.boundary_normals[bt]) < -1 + 1e-6) & np.all(
+        ok = (np.einsum("ij,ij->i", tn_all[tau], mesh.boundary_normals[bt]) < -COPLANAR_COS) & np.all(
             np.minimum(thi[tau], bhi[bt]) - np.maximum(tlo[tau], blo[bt]) >= -4 * snap_tol, axis=1)
         keep_r.append(r[ok])
         keep_t.append(tau[ok])
@@ -136,7 +141,7 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     lo_ = np.searchsorted(labels[lab], bt)
     cnt = np.searchsorted(labels[lab], bt, side="right") - lo_
     r2 = np.repeat(np.arange(len(row)), cnt)
-    lam = lab[np.repeat(lo_, cnt) + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))]
+    lam = lab[expand_ranges(lo_, cnt)]
     if len(r2):
         o2, u2, w2 = org[r2], u[r2], w[r2]
         under = convex_overlap_area(_in_plane(tp[r2], o2, u2, w2), _in_plane(verts[tris[lam]], o2, u2, w2))

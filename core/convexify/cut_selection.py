@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.surfaces import manifold_edge_pairs
-from ..geometry.triangles import triangle_planes
+from ..geometry.surfaces import far_vertex_distances
+from ..geometry.tolerance import sliver_altitude
+from ..geometry.triangles import sliver_mask, triangle_planes
 
 
 def reflex_edges(verts: np.ndarray, tris: np.ndarray, tol: float):
@@ -20,12 +21,7 @@ def reflex_edges(verts: np.ndarray, tris: np.ndarray, tol: float):
     coplanar neighbours are not reflex, which is what lets the cutting loop end.
     """
     n, d, _ = triangle_planes(verts, tris)
-    h1, h2 = manifold_edge_pairs(tris, len(verts))
-    t1, t2 = h1 // 3, h2 // 3
-    far1 = tris[t1, (h1 % 3 + 2) % 3]
-    far2 = tris[t2, (h2 % 3 + 2) % 3]
-    s1 = np.einsum("ij,ij->i", n[t1], verts[far2]) + d[t1]
-    s2 = np.einsum("ij,ij->i", n[t2], verts[far1]) + d[t2]
+    t1, t2, s1, s2 = far_vertex_distances(verts, tris, n, d)
     return t1, t2, (s1 > tol) & (s2 > tol)
 
 
@@ -65,11 +61,9 @@ def convexity_violators(verts: np.ndarray, tris: np.ndarray, tol: float) -> np.n
     sharing only a vertex or an edge); this brute-force check, chunked to bound memory,
     finds the planes that still separate such parts.
     """
-    n, d, area = triangle_planes(verts, tris)
+    n, d, _ = triangle_planes(verts, tris)
     # a sliver's plane is noise: only triangles with a real altitude can witness a pinch
-    p = verts[tris]
-    longest = np.linalg.norm(p - p[:, [1, 2, 0]], axis=2).max(axis=1)
-    solid = 2 * area > 1e-3 * tol * longest
+    solid = ~sliver_mask(verts, tris, sliver_altitude(tol))
     n, d = n[solid], d[solid]
     idx = np.flatnonzero(solid)
     bad = np.zeros(len(idx), dtype=bool)

@@ -12,24 +12,21 @@ split tree, so the loop ends.
 """
 from __future__ import annotations
 import time
+from dataclasses import dataclass, field
 import numpy as np
 from .cut_selection import convexity_violators, reflex_edges, score_planes
 from ..geometry.hull import hull_gap
 from .merging import merge_thin_cells
 from .exterior import Exterior, exterior_volume
+from .labels import BEHIND, FRONT, LabelScheme, Piece
 from ..geometry.manifold_io import group_shells, to_manifold
 from ..geometry.surfaces import surface_volume
+from ..geometry.tolerance import REFLEX_RTOL, SNAP_RTOL, TINY, Tolerance  # noqa: F401 (re-exported)
 from ..geometry.triangles import triangle_planes
 from .result import Convexification
 from .assembly import build_convexification
 from ..mesh.tetmesh import TetMesh
 from .result import ConvexifyCancelled
-
-
-REFLEX_RTOL = 1e-6   # reflex / coplanar tolerance, relative to the mesh diagonal (above float32 noise)
-
-
-SNAP_RTOL = 1e-10    # vertices this close to a cutting plane are moved onto it
 
 
 MAX_STALL = 2        # cuts along one branch that may leave a piece's reflex count unchanged
@@ -44,12 +41,30 @@ HULL_GAP_MAX_TRIS = 600  # smaller pieces with violators ask their hull whether 
 EXTRA_TRIES = 16     # candidates tried beyond the k sampled when none of those is accepted
 
 
+FLAP_AREA_RATIO = 1e8  # an in-plane triangle larger than this times snap^2 is a real face, not debris
+PARALLEL_NORM = 1e-9   # |z x n| below this: n is along z (unit vectors)
+DEGENERATE_NORM = 1e-12  # |n1 - n2| below this: the two unit normals agree, no bisector
+
+
+@dataclass(frozen=True)
+class CutSettings:
+    """What every cut of one run needs: tol (reflex/convexity distance), eps (snap
+    distance), min_vol (pieces at most this big are slivers), radius (half-space boxes
+    reach beyond every piece) and the label scheme."""
+
+    tol: float
+    eps: float
+    min_vol: float
+    radius: float
+    labels: LabelScheme
+
+
 def _components(man, label: int, min_vol: float):
     """(pieces, slivers): the connected pieces of a manifold, split at ``min_vol``. Slivers
     are too small to cut further but are exterior volume all the same: the caller keeps
     them (merged into a neighbouring cell at the end) so no volume and no boundary area is lost."""
     shells = group_shells(man, label, 0.0)
-    vols = [surface_volume(v, t) for v, t, _ in shells]
+    vols = [surface_volume(p.verts, p.tris) for p in shells]
     return [s for s, v in zip(shells, vols) if v > min_vol], [s for s, v in zip(shells, vols) if v <= min_vol]
 
 
@@ -61,7 +76,7 @@ def _halfspace_box(n, d, center, radius):
     box = manifold3d.Manifold.cube([2 * r, 2 * r, r]).translate([-r, -r, 0.0])  # z >= 0 side
     z = np.array([0.0, 0.0, 1.0])
     u = np.cross(z, n)
-    if np.linalg.norm(u) < 1e-9:
+    if np.linalg.norm(u) < PARALLEL_NORM:
         u = np.array([1.0, 0.0, 0.0])
     u /= np.linalg.norm(u)
     w = np.cross(n, u)
@@ -97,7 +112,7 @@ def _side_ok(kids, n, d, eps, facing):
         if inplane.any():
             tn, _, ta = triangle_planes(v, t[inplane])
             # degenerate slivers along the cut line have noisy normals: only real area counts
-            if np.any((facing * (tn @ n) < -0.5) & (ta > eps * eps * 1e8)):
+            if np.any((facing * (tn @ n) < -0.5) & (ta > eps * eps * FLAP_AREA_RATIO)):
                 return False
     return True
 
@@ -121,11 +136,13 @@ def _measure(verts, tris, tol):
     return (0, bad)
 
 
-def _try_cut(piece, plane, eps, tol, n_reflex, cut_label, min_vol, radius, allow_equal=False):
-    """Split ``piece`` by ``plane``; return (children, their measures, labels of the faces in
-    the plane, slivers), or None when the cut is rejected (a side is empty, faces in the plane end up on the wrong side, labelled area
-    is not conserved, or some child does not have fewer reflex edges)."""
+def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow_equal=False):
+    """Split ``piece`` by ``plane`` as cut number ``cut_id``; return (children, their
+    measures, labels of the faces in the plane, slivers), or None when the cut is rejected
+    (a side is empty, faces in the plane end up on the wrong side, or some child does not
+    have a smaller measure; with ``allow_equal`` an equal one is accepted)."""
     verts, tris, labels = piece
+    eps, tol, min_vol, radius = cfg.eps, cfg.tol, cfg.min_vol, cfg.radius
     n, d = plane[:3], plane[3]
     dist = verts @ n + d
     snap = np.abs(dist) <= eps
@@ -150,20 +167,20 @@ def _try_cut(piece, plane, eps, tol, n_reflex, cut_label, min_vol, radius, allow
     # the result recovers their provenance geometrically from this list
     inplane = np.unique(labels[inpl])
     for front, behind in _split_variants(man, n, d, center, radius, shift):
-        kf, sf = ([], []) if front.is_empty() else _components(front, cut_label, min_vol)
-        kb, sb = ([], []) if behind.is_empty() else _components(behind, cut_label + 1, min_vol)
+        kf, sf = ([], []) if front.is_empty() else _components(front, cfg.labels.cut(cut_id, FRONT), min_vol)
+        kb, sb = ([], []) if behind.is_empty() else _components(behind, cfg.labels.cut(cut_id, BEHIND), min_vol)
         if not kf and not kb:
             return None
         if not kf or not kb:
             # one side is a zero-volume sliver (a reflex edge barely above the tolerance):
             # dropping it is progress only when what remains has a smaller measure
             only = kf or kb
-            if len(only) != 1 or _measure(only[0][0], only[0][1], tol) >= n_reflex:
+            if len(only) != 1 or _measure(only[0].verts, only[0].tris, tol) >= n_reflex:
                 return None
         if not (_side_ok(kf, n, d, eps, -1.0) and _side_ok(kb, n, d, eps, 1.0)):
             continue
         kids = kf + kb
-        counts = [_measure(kv, kt, tol) for kv, kt, _ in kids]
+        counts = [_measure(kid.verts, kid.tris, tol) for kid in kids]
         worst = max(counts)
         if worst > n_reflex or (worst == n_reflex and not allow_equal):
             continue
@@ -179,7 +196,7 @@ def bisector_planes(verts, tris, t1, t2, normals) -> np.ndarray:
     m = normals[t1] - normals[t2]
     ln = np.linalg.norm(m, axis=1)
     m = m / np.where(ln > 0, ln, 1.0)[:, None]
-    return np.column_stack([m, -np.einsum("ij,ij->i", m, a)])[ln > 1e-12]
+    return np.column_stack([m, -np.einsum("ij,ij->i", m, a)])[ln > DEGENERATE_NORM]
 
 
 def elongation_plane(verts: np.ndarray, max_elongation: float):
@@ -196,6 +213,89 @@ def elongation_plane(verts: np.ndarray, max_elongation: float):
     n = axes[0]
     mid = verts.mean(axis=0) @ n + 0.5 * (proj[:, 0].max() + proj[:, 0].min())
     return np.array([*n, -mid])
+
+
+def _ranked(scores: np.ndarray) -> np.ndarray:
+    """Indices of the finite scores, best (lowest) first, ties in input order."""
+    o = np.argsort(scores, kind="stable")
+    return o[np.isfinite(scores[o])]
+
+
+def _first_accepted(piece, planes, cfg, n_reflex, cut_id, allow_equal):
+    """Try ``planes`` in order: (result, plane, rejections before it), or (None, None, all)."""
+    for i, plane in enumerate(planes):  # nearly always the first plane is accepted
+        result = _try_cut(piece, plane, cfg, n_reflex, cut_id, allow_equal)
+        if result is not None:
+            return result, plane, i
+    return None, None, len(planes)
+
+
+def _candidate_tiers(piece: Piece, cfg: CutSettings, rng, k: int, reflex_bonus: bool, stall: int):
+    """Candidate cutting planes of a non-convex piece, in tiers tried one after another:
+    (planes (m, 4) best first, whether their failures count as rejected, allow_equal).
+
+    1. the k sampled triangles bordering a reflex edge (or witnessing a pinch), scored;
+    2. up to EXTRA_TRIES more of them when none of those is accepted;
+    3. planes bisecting a reflex edge's dihedral angle (leave both sides convex there);
+    4. a cut that removes no reflex edge but adds none, a bounded number of times along a
+       branch (MAX_STALL) so the loop still ends.
+    Later tiers are built only when asked for (a generator): the first usually succeeds.
+    """
+    verts, tris, _ = piece
+    t1, t2, refl = reflex_edges(verts, tris, cfg.tol)
+    pool = np.unique(np.concatenate([t1[refl], t2[refl]]))
+    if len(pool) == 0:
+        pool = convexity_violators(verts, tris, cfg.tol)
+    n, d, _ = triangle_planes(verts, tris)
+    planes = np.column_stack([n, d])
+    reflex_pts = None
+    if reflex_bonus:
+        # endpoints of each reflex edge: the two vertices t1 and t2 share
+        sh = (tris[t1[refl], :, None] == tris[t2[refl], None, :]).any(axis=2)
+        ev = tris[t1[refl]][sh].reshape(-1, 2)
+        reflex_pts = (verts[ev[:, 0]], verts[ev[:, 1]])
+
+    def score(p):
+        return score_planes(verts, tris, p, cfg.eps, reflex_pts)
+
+    pick = rng.permutation(pool)
+    sampled, rest = pick[:k], pick[k:]
+    order = sampled[_ranked(score(planes[sampled]))]
+    yield planes[order], True, False
+    if len(rest):
+        extra = rest[:EXTRA_TRIES]
+        yield planes[extra[_ranked(score(planes[extra]))]], True, False
+    if refl.any():
+        bis = bisector_planes(verts, tris, t1[refl], t2[refl], n)
+        yield bis[_ranked(score(bis))[:EXTRA_TRIES]], True, False
+    if stall < MAX_STALL:
+        yield planes[order[:EXTRA_TRIES]], False, True
+
+
+@dataclass
+class _Progress:
+    """What the cutting loop has produced so far."""
+
+    cells: list = field(default_factory=list)
+    slivers: list = field(default_factory=list)
+    cut_planes: list = field(default_factory=list)
+    absorbed: list = field(default_factory=list)
+    n_cuts: int = 0
+    rejected: int = 0
+    stuck: int = 0
+    done_vol: float = 0.0
+
+    def add_cell(self, piece: Piece):
+        self.cells.append(piece)
+        self.done_vol += surface_volume(piece.verts, piece.tris)
+
+    def add_cut(self, plane, result, stack, n_reflex, stall, stalled):
+        kids, counts, inplane, bits = result
+        self.slivers.extend(bits)
+        self.cut_planes.append(plane)
+        self.absorbed.append(inplane)
+        self.n_cuts += 1
+        stack.extend((kid, cnt, stall + 1 if stalled and cnt == n_reflex else stall) for kid, cnt in zip(kids, counts))
 
 
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
@@ -218,112 +318,47 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
     t0 = time.perf_counter()
     if ext is None:
         ext = exterior_volume(mesh, exterior)
-    b = ext.n_boundary
-    cut_base = b + len(ext.container_planes)
-    tol = REFLEX_RTOL * ext.scale
-    eps = SNAP_RTOL * ext.scale
-    min_vol = 1e-14 * max(ext.container_volume, 1e-300)
+    tolerance = Tolerance(ext.scale)
+    cfg = CutSettings(tol=tolerance.reflex, eps=tolerance.snap, min_vol=Tolerance.min_volume(ext.container_volume),
+                      radius=4.0 * ext.scale, labels=ext.labels)
     rng = np.random.default_rng(seed)
     k = int(candidates)
-    radius = 4.0 * ext.scale  # half-space boxes reach well beyond any piece
 
-    stack = [(p, _measure(p[0], p[1], tol), 0) for p in reversed(ext.pieces)]
-    cells, rejected, n_cuts, done_vol = [], 0, 0, 0.0
-    cut_planes, absorbed, slivers = [], [], []
-    stuck = 0
-    total = max(ext.volume, 1e-300)
+    stack = [(p, _measure(p.verts, p.tris, cfg.tol), 0) for p in reversed(ext.pieces)]
+    run = _Progress()
+    total = max(ext.volume, TINY)
     while stack:  # the one loop: over pieces
         if should_cancel is not None and should_cancel():
             raise ConvexifyCancelled("convexification cancelled")
         piece, n_reflex, stall = stack.pop()
-        verts, tris, labels = piece
         if n_reflex == (0, 0):
-            plane = elongation_plane(verts, max_elongation) if max_elongation else None
-            result = None if plane is None else _try_cut(
-                piece, plane, eps, tol, n_reflex, cut_base + 2 * n_cuts, min_vol, radius, allow_equal=True)
+            plane = elongation_plane(piece.verts, max_elongation) if max_elongation else None
+            result = None if plane is None else _try_cut(piece, plane, cfg, n_reflex, run.n_cuts, allow_equal=True)
             if result is not None:  # convex pieces of a convex piece: still convex
-                kids, counts, inplane, bits = result
-                slivers.extend(bits)
-                cut_planes.append(plane)
-                absorbed.append(inplane)
-                n_cuts += 1
-                stack.extend((kid, cnt, stall) for kid, cnt in zip(kids, counts))
+                run.add_cut(plane, result, stack, n_reflex, stall, stalled=False)
                 continue
-            cells.append(piece)
-            done_vol += surface_volume(verts, tris)
+            run.add_cell(piece)
             if progress is not None:
-                progress(min(done_vol / total, 1.0), f"{len(cells)} cells, {n_cuts} cuts, {rejected} rejected, {stuck} stuck")
+                progress(min(run.done_vol / total, 1.0),
+                         f"{len(run.cells)} cells, {run.n_cuts} cuts, {run.rejected} rejected, {run.stuck} stuck")
             continue
-        t1, t2, refl = reflex_edges(verts, tris, tol)
-        pool = np.unique(np.concatenate([t1[refl], t2[refl]]))
-        if len(pool) == 0:
-            pool = convexity_violators(verts, tris, tol)
-        n, d, _ = triangle_planes(verts, tris)
-        planes = np.column_stack([n, d])
-        ra = rb = None
-        if reflex_bonus:
-            # endpoints of each reflex edge: the two vertices t1 and t2 share
-            sh = (tris[t1[refl], :, None] == tris[t2[refl], None, :]).any(axis=2)
-            ev = tris[t1[refl]][sh].reshape(-1, 2)
-            ra, rb = verts[ev[:, 0]], verts[ev[:, 1]]
-        pick = rng.permutation(pool)
-        sampled, rest = pick[:k], pick[k:]
-        sc = score_planes(verts, tris, planes[sampled], eps, (ra, rb) if reflex_bonus else None)
-        order = sampled[np.argsort(sc, kind="stable")][np.isfinite(np.sort(sc, kind="stable"))]
         result = None
-        for tri in order:  # nearly always the first candidate is accepted
-            result = _try_cut(piece, planes[tri], eps, tol, n_reflex, cut_base + 2 * n_cuts, min_vol, radius)
+        for planes, counted, allow_equal in _candidate_tiers(piece, cfg, rng, k, reflex_bonus, stall):
+            result, chosen, rejections = _first_accepted(piece, planes, cfg, n_reflex, run.n_cuts, allow_equal)
+            run.rejected += rejections if counted else 0
             if result is not None:
                 break
-            rejected += 1
-        if result is None and len(rest):
-            extra = rest[:EXTRA_TRIES]
-            sc = score_planes(verts, tris, planes[extra], eps, (ra, rb) if reflex_bonus else None)
-            for tri in extra[np.argsort(sc, kind="stable")][np.isfinite(np.sort(sc, kind="stable"))]:
-                result = _try_cut(piece, planes[tri], eps, tol, n_reflex, cut_base + 2 * n_cuts, min_vol, radius)
-                if result is not None:
-                    break
-                rejected += 1
-        chosen = planes[tri] if result is not None else None
-        if result is None and refl.any():
-            # no triangle plane helps: the plane bisecting a reflex edge's dihedral angle
-            # leaves both sides convex at that edge (a fallback beyond the paper)
-            bis = bisector_planes(verts, tris, t1[refl], t2[refl], n)
-            sc = score_planes(verts, tris, bis, eps, (ra, rb) if reflex_bonus else None)
-            for j in np.argsort(sc, kind="stable")[np.isfinite(np.sort(sc, kind="stable"))][:EXTRA_TRIES]:
-                result = _try_cut(piece, bis[j], eps, tol, n_reflex, cut_base + 2 * n_cuts, min_vol, radius)
-                if result is not None:
-                    chosen = bis[j]
-                    break
-                rejected += 1
-        stalled = False
-        if result is None and stall < MAX_STALL:
-            # no cut removes a reflex edge from both sides: accept one that adds none, a
-            # bounded number of times along a branch (so the loop still ends)
-            for tri in order[:EXTRA_TRIES]:
-                result = _try_cut(piece, planes[tri], eps, tol, n_reflex, cut_base + 2 * n_cuts, min_vol, radius,
-                                  allow_equal=True)
-                if result is not None:
-                    stalled = True
-                    chosen = planes[tri]
-                    break
         if result is None:
             # no plane helps (a sliver whose reflex edges sit at the tolerance): keep it as
             # a cell and count it; check_convexification reports such cells
-            stuck += 1
-            cells.append(piece)
-            done_vol += surface_volume(verts, tris)
+            run.stuck += 1
+            run.add_cell(piece)
             continue
-        kids, counts, inplane, bits = result
-        slivers.extend(bits)
-        cut_planes.append(chosen)
-        absorbed.append(inplane)
-        n_cuts += 1
-        stack.extend((kid, cnt, stall + 1 if stalled and cnt == n_reflex else stall) for kid, cnt in zip(kids, counts))
-    cells, merged = merge_thin_cells(cells, tol, cut_base, slivers, should_cancel)
+        run.add_cut(chosen, result, stack, n_reflex, stall, stalled=allow_equal)
+    cells, merged = merge_thin_cells(run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, should_cancel)
     seconds = time.perf_counter() - t0
     return build_convexification(
-        mesh, ext, cells, cut_base=cut_base, n_cuts=n_cuts, seconds=seconds, candidates=k, seed=seed,
-        rejected=rejected, stuck=stuck, tol=tol, cut_planes=np.array(cut_planes).reshape(-1, 4), absorbed=absorbed,
-        snap_tol=eps, merged=merged,
+        mesh, ext, cells, cut_base=cfg.labels.cut_base, n_cuts=run.n_cuts, seconds=seconds, candidates=k, seed=seed,
+        rejected=run.rejected, stuck=run.stuck, tol=cfg.tol, cut_planes=np.array(run.cut_planes).reshape(-1, 4),
+        absorbed=run.absorbed, snap_tol=cfg.eps, merged=merged,
     )

@@ -1,10 +1,8 @@
 """The exterior volume: convex hull (or bounding box) minus the mesh's solid, in float64.
 
-Every exterior triangle carries a label that traces it back to where it came from:
-``0 <= label < b`` is the mesh boundary triangle ``mesh.boundary_faces[label]``;
-``b <= label < b + n_container`` is container face ``label - b`` (a hull plane or a box
-side, see ``Exterior.container_planes``). The labels travel through manifold3d as
-``face_id``, which survives booleans and ``split_by_plane``.
+Every exterior triangle carries a provenance label (``labels.LabelScheme``): a mesh
+boundary triangle or a container face (a hull plane or a box side, see
+``Exterior.container_planes``).
 
 Overlapping tets. A mesh whose tets overlap (comb: two hexes folded in the source grid, so a
 reader-reoriented tet lies inside its neighbour) has no exterior of volume container minus
@@ -19,9 +17,10 @@ import warnings
 from dataclasses import dataclass, field
 import numpy as np
 from ..mesh.tetmesh import FACE_VERTS, TetMesh
-from .labels import INTERNAL_LABEL
+from .labels import INTERNAL_LABEL, LabelScheme
 from ..geometry.manifold_io import group_shells, to_manifold
 from ..geometry.surfaces import flat_groups, manifold_edge_pairs, split_nonmanifold_vertices, surface_volume
+from ..geometry.tolerance import VOLUME_RTOL, Tolerance
 from ..geometry.triangles import triangle_planes
 
 
@@ -32,8 +31,8 @@ EXTERIOR_KINDS = ("hull", "bbox")
 class Exterior:
     """The exterior volume as connected closed triangle meshes with provenance labels.
 
-    pieces:           list of (verts (n,3) f64, tris (t,3) int64, labels (t,) int64), one per
-                      connected component (internal cavities are components too)
+    pieces:           list of ``Piece`` (verts (n,3) f64, tris (t,3) int64, labels (t,) int64),
+                      one per connected component (internal cavities are components too)
     container_planes: (h, 4) outward plane (unit n, d: n.x + d = 0) of each hull/box face
     n_boundary:       b, the number of mesh boundary triangles (label offset of the container)
     solid_volume:     volume of the union of the tets (what the exterior is the complement of)
@@ -58,6 +57,15 @@ class Exterior:
     @property
     def is_empty(self) -> bool:
         return len(self.pieces) == 0
+
+    @property
+    def labels(self) -> LabelScheme:
+        """How this exterior's triangle labels are encoded."""
+        return LabelScheme(self.n_boundary, len(self.container_planes))
+
+    @property
+    def tolerance(self) -> Tolerance:
+        return Tolerance(self.scale)
 
 
 # ---- containers --------------------------------------------------------------
@@ -218,30 +226,28 @@ def exterior_volume(mesh: TetMesh, exterior: str = "hull", min_volume_rtol: floa
     scale = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
     if scale <= 0:
         raise ValueError("the mesh has zero extent")
-    tol = 1e-9 * scale
-
     solid = mesh_solid(mesh)
 
     if exterior == "hull":
-        cv, ct, cside, planes = _hull_container(mesh.points[used], tol)
+        cv, ct, cside, planes = _hull_container(mesh.points[used], Tolerance(scale).container)
     else:
         cv, ct, cside, planes = _box_mesh(mesh.bounds[0], mesh.bounds[1])
-    container = to_manifold(cv, ct, b + cside)
+    container = to_manifold(cv, ct, LabelScheme(b, len(planes)).container(cside))
     ext = container - solid
     if ext.status() != manifold3d.Error.NoError:
         raise ValueError(f"manifold3d failed on the exterior boolean ({ext.status().name})")
     cvol = float(container.volume())
     pieces = group_shells(ext, -1, min_volume_rtol * cvol)
-    volume = float(sum(surface_volume(v, t) for v, t, _ in pieces))
+    volume = float(sum(surface_volume(p.verts, p.tris) for p in pieces))
     svol = float(solid.volume())
-    if abs(volume - (cvol - svol)) > 1e-9 * cvol:
+    if abs(volume - (cvol - svol)) > VOLUME_RTOL * cvol:
         raise ValueError(
             f"exterior volume {volume:.12g} differs from container minus solid {cvol - svol:.12g}: the mesh "
             "boundary is probably pinched along an edge in a way manifold3d cannot represent"
         )
     folded = folded_faces(mesh)
     overlap = float(mesh.volume) - svol
-    if len(folded) or overlap > 1e-9 * cvol:
+    if len(folded) or overlap > VOLUME_RTOL * cvol:
         ids = mesh.cell_ids[np.unique(folded)]
         warnings.warn(
             f"{mesh.source or 'mesh'}: tets overlap by {overlap:.6g} (relative {overlap / cvol:.2g} of the "

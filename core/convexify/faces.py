@@ -1,20 +1,19 @@
-"""The convexification result: convex imaginary cells with planar faces and provenance.
+"""Faces of convex cells: planar discs of a cell's triangles, their planes and boundary loops.
 
-Built from the labelled triangle meshes the cutting loop leaves (one closed convex mesh per
-cell). Faces are planar discs of a cell's triangles (``planar_faces``); every face lists its
-parts: the mesh boundary triangles it covers (BOUNDARY), the cells across it (CUT) or the
-hull/box face it lies on (HULL/BOX). A face that mixes kinds (a cut plane through a
-boundary triangle) has kind MIXED and several parts.
+``planar_faces`` groups the closed triangle mesh of every cell into faces (edge-connected
+discs within the tolerance of one plane), ``face_planes`` gives each face the plane that
+keeps the cell's volume exact, and ``boundary_loops`` chains each face's boundary into one
+counter-clockwise vertex loop.
 """
 from __future__ import annotations
 import numpy as np
 from ..graph import connected_components
-from ..geometry.surfaces import manifold_edge_pairs
-from ..geometry.triangles import sliver_mask, triangle_planes
+from ..geometry.surfaces import far_vertex_distances, manifold_edge_pairs
+from ..geometry.tolerance import COPLANAR_COS, TINY, sliver_altitude
+from ..geometry.triangles import sliver_mask, triangle_normals, triangle_planes
 
 
-# ---- faces: planar groups of a cell's triangles and their boundary loops ------------
-JOIN_COS = 1 - 1e-6  # a face's triangles turn at most about 1.4e-3 rad from its seed
+JOIN_COS = COPLANAR_COS  # a face's triangles turn at most about 1.4e-3 rad from its seed
 
 
 def _grow_faces(verts, tris, n, d, a, b, face, admit):
@@ -70,19 +69,15 @@ def planar_faces(verts: np.ndarray, tris: np.ndarray, tol: float) -> np.ndarray:
     face, its seed). Every face is an edge-connected disc (its boundary one simple cycle)
     whose triangles lie within ``tol`` of its seed's plane and, but for slivers, face the
     seed's way within 1.4e-3 rad. Faces grow from the biggest free triangle of each
-    flat-connected region: joining neighbours edge by edge (exterior.flat_groups) drifts
+    flat-connected region: joining neighbours edge by edge (surfaces.flat_groups) drifts
     across chains of bends each below the tolerance, and may close a face around a bump or
     pinch it at a vertex. Slivers (altitude below tol / 1000) have noisy normals: only their
     vertices are tested; one that fits no face is a face of its own."""
     nt = len(tris)
     n, d, area = triangle_planes(verts, tris)
-    h1, h2 = manifold_edge_pairs(tris, len(verts))
-    t1, t2 = h1 // 3, h2 // 3
-    far1 = tris[t1, (h1 % 3 + 2) % 3]
-    far2 = tris[t2, (h2 % 3 + 2) % 3]
-    reliable = ~sliver_mask(verts, tris, 1e-3 * tol)
-    flat = ((np.abs(np.einsum("ij,ij->i", n[t1], verts[far2]) + d[t1]) <= tol) | (
-        np.abs(np.einsum("ij,ij->i", n[t2], verts[far1]) + d[t2]) <= tol)) & (
+    t1, t2, s1, s2 = far_vertex_distances(verts, tris, n, d)
+    reliable = ~sliver_mask(verts, tris, sliver_altitude(tol))
+    flat = ((np.abs(s1) <= tol) | (np.abs(s2) <= tol)) & (
         np.einsum("ij,ij->i", n[t1], n[t2]) > 0) & reliable[t1] & reliable[t2]
     p = verts[tris]
 
@@ -119,7 +114,7 @@ def face_planes(verts, tris, tri_face, nf, origin, centre):
     degenerate triangles only (no area vector) gets the plane through its first triangle
     facing away from ``centre`` (per triangle: its cell's centroid)."""
     p = verts[tris] - origin[:, None, :]
-    av = 0.5 * np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    av = 0.5 * triangle_normals(verts, tris, origin)
     area_vec = np.zeros((nf, 3))
     np.add.at(area_vec, tri_face, av)
     moment = np.bincount(tri_face, weights=np.einsum("ij,ij->i", av, p.mean(axis=1)), minlength=nf)
@@ -135,10 +130,10 @@ def face_planes(verts, tris, tri_face, nf, origin, centre):
         t = first[flat]
         q = verts[tris[t]]
         e = q[:, 1] - q[:, 0]
-        e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-300)
+        e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), TINY)
         r = q.mean(axis=1) - centre[t]
         r -= np.einsum("ij,ij->i", r, e)[:, None] * e
-        n[flat] = r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-300)
+        n[flat] = r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), TINY)
         d[flat] = -np.einsum("ij,ij->i", n[flat], q.mean(axis=1))
     return np.column_stack([n, d])
 

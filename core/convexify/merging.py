@@ -14,19 +14,20 @@ from __future__ import annotations
 import numpy as np
 
 from .cut_selection import convexity_violators, reflex_edges
+from .labels import LabelScheme, Piece
 from ..geometry.manifold_io import from_manifold, to_manifold
-from ..geometry.surfaces import surface_volume
+from ..geometry.surfaces import concatenate_pieces, surface_volume
+from ..geometry.tolerance import DUST_RATIO, TINY, VOLUME_RTOL
 from ..geometry.triangles import triangle_planes
 
 
 MAX_TRIES = 6  # unions tried per thin cell
-DUST = 1e-6     # slivers thinner than this times the tolerance are rounding debris
 
 
 def cell_thickness(verts: np.ndarray, tris: np.ndarray) -> float:
     """2 V / A: the thickness of a slab, about a third of a wedge's thick end."""
     area = triangle_planes(verts, tris)[2].sum()
-    return 2.0 * surface_volume(verts, tris) / max(area, 1e-300)
+    return 2.0 * surface_volume(verts, tris) / max(area, TINY)
 
 
 def is_convex_within(verts: np.ndarray, tris: np.ndarray, tol: float) -> bool:
@@ -39,24 +40,19 @@ def is_convex_within(verts: np.ndarray, tris: np.ndarray, tol: float) -> bool:
 def _cell_measures(cells, cut_base):
     """Thickness, volume, box and cut ids of every cell, over all cells' arrays at once;
     cut ids each cell has faces on (the cell across a cut face shares the id)."""
-    nv = np.array([len(c[0]) for c in cells])
-    nt = np.array([len(c[1]) for c in cells])
-    vo = np.concatenate([[0], np.cumsum(nv)])
-    verts = np.concatenate([c[0] for c in cells])
-    tris = np.concatenate([c[1] for c in cells]) + np.repeat(vo[:-1], nt)[:, None]
-    labels = np.concatenate([c[2] for c in cells])
-    t_cell = np.repeat(np.arange(len(cells)), nt)
+    verts, tris, labels, vo, _, t_cell = concatenate_pieces(cells)
     # volumes about each cell's first vertex (no cancellation far from the origin)
     q = verts[tris] - verts[vo[:-1]][t_cell][:, None, :]
     vol = np.bincount(t_cell, weights=np.einsum("ij,ij->i", np.cross(q[:, 0], q[:, 1]), q[:, 2]) / 6.0,
                       minlength=len(cells))
     area = np.bincount(t_cell, weights=triangle_planes(verts, tris)[2], minlength=len(cells))
     lo, hi = np.minimum.reduceat(verts, vo[:-1], axis=0), np.maximum.reduceat(verts, vo[:-1], axis=0)
-    cm = labels >= cut_base
-    pairs = np.unique(np.stack([t_cell[cm], (labels[cm] - cut_base) // 2], axis=1), axis=0).reshape(-1, 2)
+    scheme = LabelScheme(0, cut_base)  # only the cut labels are decoded here
+    cm = scheme.is_cut(labels)
+    pairs = np.unique(np.stack([t_cell[cm], scheme.cut_id(labels[cm])], axis=1), axis=0).reshape(-1, 2)
     split = np.searchsorted(pairs[:, 0], np.arange(len(cells) + 1))
     cut_ids = [pairs[split[c]:split[c + 1], 1] for c in range(len(cells))]  # views into one array
-    return 2.0 * vol / np.maximum(area, 1e-300), vol, lo, hi, cut_ids, pairs
+    return 2.0 * vol / np.maximum(area, TINY), vol, lo, hi, cut_ids, pairs
 
 
 def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_cancel=None):
@@ -68,9 +64,9 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
     # dust: shells a millionth of the tolerance thick are rounding debris of a split, with
     # neither volume nor a face anything could sort against (dropping more than that loses
     # boundary coverage: measured on fea_bracket_kiefer)
-    slivers = [s for s in slivers if cell_thickness(s[0], s[1]) >= DUST * tol]
+    slivers = [Piece(*s) for s in slivers if cell_thickness(s[0], s[1]) >= DUST_RATIO * tol]
     n_cells = len(cells)
-    cells = list(cells) + slivers
+    cells = [Piece(*c) for c in cells] + slivers
     if len(cells) < 2:
         return cells, 0
     thick, vol, lo, hi, cut_ids, pairs = _cell_measures(cells, cut_base)
@@ -113,10 +109,10 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
             if union.is_empty() or len(union.decompose()) != 1:
                 continue  # touching along an edge or not at all
             v, t, lab = from_manifold(union, -1)
-            if (lab < 0).any() or abs(surface_volume(v, t) - vol[w] - vol[x]) > 1e-9 * max(vol[x], 1e-300) + tol ** 3:
+            if (lab < 0).any() or abs(surface_volume(v, t) - vol[w] - vol[x]) > VOLUME_RTOL * max(vol[x], TINY) + tol ** 3:
                 continue  # the union made new faces or lost volume: not a clean merge
             if is_convex_within(v, t, tol):
-                best = (int(x), (v, t, lab))
+                best = (int(x), Piece(v, t, lab))
                 break
         if best is None:
             continue
@@ -127,10 +123,11 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
         cut_ids[x] = np.union1d(cut_ids[x], cut_ids[w])
         alive[w] = False
         merged += 1
-        vol[x] = surface_volume(cell[0], cell[1])
-        lo[x], hi[x] = cell[0].min(axis=0), cell[0].max(axis=0)
-        thick[x] = cell_thickness(cell[0], cell[1])
+        vol[x] = surface_volume(cell.verts, cell.tris)
+        lo[x], hi[x] = cell.verts.min(axis=0), cell.verts.max(axis=0)
+        thick[x] = cell_thickness(cell.verts, cell.tris)
         if thick[x] < tol:
             queue.append(x)
     return [c for c, a in zip(cells, alive) if a], merged
+
 

@@ -1,17 +1,18 @@
-"""The convexification result: convex imaginary cells with planar faces and provenance.
+"""The convexification result: ``Convexification``, plain numpy arrays of convex imaginary
+cells (vertices, triangles, planar faces with loops and planes) and their provenance.
 
-Built from the labelled triangle meshes the cutting loop leaves (one closed convex mesh per
-cell). Faces are planar discs of a cell's triangles (``planar_faces``); every face lists its
-parts: the mesh boundary triangles it covers (BOUNDARY), the cells across it (CUT) or the
-hull/box face it lies on (HULL/BOX). A face that mixes kinds (a cut plane through a
-boundary triangle) has kind MIXED and several parts.
+Every face lists its parts: the mesh boundary triangles it covers (BOUNDARY), the cells
+across it (CUT) or the hull/box face it lies on (HULL/BOX); a face that mixes kinds (a cut
+plane through a boundary triangle) has kind MIXED and several parts. The interface arrays
+(contacts with boundary triangles, cut pairs with their planes) are what the sorting graph
+reads. ``to_arrays``/``from_arrays`` save and load it (results saved under older field
+names still load).
 """
 from __future__ import annotations
 from dataclasses import MISSING, dataclass, fields
 import numpy as np
 
 
-# ---- the result -----------------------------------------------------------------
 BOUNDARY, CUT, HULL, BOX, MIXED = 0, 1, 2, 3, 4
 
 # Names printed by earlier releases, kept beside the new ones for one release.

@@ -11,10 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .tolerance import TINY
+from .triangles import triangle_normals
+
 # A point counts as outside a face (a, b, c) when det(b - a, c - a, p - a) exceeds this
 # times |b - a| |c - a| D (D: the point set's diagonal): a few hundred times the float64
 # roundoff of that determinant, so a distance of about 1e-13 D over a well-shaped face.
 OUTSIDE_RTOL = 1e-13
+HULL_SLIVER_RTOL = 1e-9  # hull triangles thinner than this times the extent have noisy planes
 _CHUNK = 1 << 22  # entries of one (points, faces) determinant block
 
 
@@ -22,7 +26,7 @@ def _face_planes(verts: np.ndarray, tris: np.ndarray, rtol: float):
     """Unnormalised outward normals n, offsets n.a, and each face's outside threshold."""
     a = verts[tris[:, 0]]
     e1, e2 = verts[tris[:, 1]] - a, verts[tris[:, 2]] - a
-    n = np.cross(e1, e2)
+    n = triangle_normals(verts, tris)
     thr = rtol * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
     return n, np.einsum("ij,ij->i", n, a), thr
 
@@ -40,7 +44,7 @@ def _beyond(pts: np.ndarray, n: np.ndarray, nd: np.ndarray, thr: np.ndarray) -> 
     unit, off = n / nl[:, None], nd / nl
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     k = int(np.clip(round((len(pts) / 64) ** (1 / 3)), 1, 12))
-    size = np.maximum((hi - lo) / k, 1e-300)
+    size = np.maximum((hi - lo) / k, TINY)
     cell = np.minimum(((pts - lo) / size).astype(np.int64), k - 1)
     key = (cell[:, 0] * k + cell[:, 1]) * k + cell[:, 2]
     order = np.argsort(key, kind="stable")
@@ -165,15 +169,6 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return exact[used], remap[tris]
 
 
-def closed_volume(verts: np.ndarray, tris: np.ndarray) -> float:
-    """Volume enclosed by an outward-oriented closed triangle mesh (divergence theorem),
-    taken about the first vertex to avoid cancellation far from the origin."""
-    if len(tris) == 0:
-        return 0.0
-    p = verts[tris] - verts[tris[0, 0]]
-    return float(np.einsum("ij,ij->i", np.cross(p[:, 0], p[:, 1]), p[:, 2]).sum() / 6.0)
-
-
 def point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """Distance from each point p (n, 3) to the nearest of the triangles tri (t, 3, 3): the
     closest point on each triangle by its Voronoi regions (Ericson), all pairs at once."""
@@ -220,7 +215,7 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
         return 0.0  # flat: no interior to be non-convex about
     # inside a convex polytope the nearest boundary point lies on the nearest facet plane
     n, d, _ = triangle_planes(hv, ht)
-    solid = ~sliver_mask(hv, ht, 1e-9 * float(np.ptp(hv, axis=0).max()))
+    solid = ~sliver_mask(hv, ht, HULL_SLIVER_RTOL * float(np.ptp(hv, axis=0).max()))
     p, q = verts[tris], hv[ht]
     pts = _samples(p)
     gap = 0.0
@@ -232,7 +227,7 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
     if limit is not None:
         # spatially coherent chunks against only the triangles near them: past ``limit``
         # the exact distance no longer matters
-        hs = hs[np.lexsort((hs[:, 2], hs[:, 1], np.floor(hs[:, 0] / max(np.ptp(hs[:, 0]) / 8, 1e-300))))]
+        hs = hs[np.lexsort((hs[:, 2], hs[:, 1], np.floor(hs[:, 0] / max(np.ptp(hs[:, 0]) / 8, TINY))))]
         plo, phi = p.min(axis=1), p.max(axis=1)
     for s in range(0, len(hs), 128):
         c = hs[s:s + 128]

@@ -1,26 +1,15 @@
-"""The exterior volume: convex hull (or bounding box) minus the mesh's solid, in float64.
+"""manifold3d plumbing: labelled triangle surfaces to and from ``manifold3d.Manifold``.
 
-Every exterior triangle carries a label that traces it back to where it came from:
-``0 <= label < b`` is the mesh boundary triangle ``mesh.boundary_faces[label]``;
-``b <= label < b + n_container`` is container face ``label - b`` (a hull plane or a box
-side, see ``Exterior.container_planes``). The labels travel through manifold3d as
-``face_id``, which survives booleans and ``split_by_plane``.
-
-Overlapping tets. A mesh whose tets overlap (comb: two hexes folded in the source grid, so a
-reader-reoriented tet lies inside its neighbour) has no exterior of volume container minus
-``mesh.volume``: the sum of tet volumes counts the doubly covered space twice. The exterior
-here is the container minus the exact union of the tets, the only region imaginary cells can
-fill without overlapping the mesh. ``Exterior.overlap_volume`` (``mesh.volume`` minus that
-union) and ``Exterior.folded_pairs`` (the tets either side of each folded face) say where and
-by how much; the invariant that holds is ``volume == container_volume - solid_volume``.
+A ``Piece``'s labels travel as manifold3d's ``face_id``, which survives booleans and
+``split_by_plane``; one reserved original id marks the triangles that came from our pieces,
+so the polygon a split adds (which has no label yet) can be told apart and labelled.
 """
 from __future__ import annotations
 import numpy as np
-from .surfaces import split_shells, surface_volume, winding_number
+from .surfaces import Piece, split_shells, surface_volume, winding_number
 from .triangles import triangle_planes
 
 
-# ---- manifold3d plumbing -----------------------------------------------------
 _RUN_ID = None
 
 
@@ -54,7 +43,7 @@ def to_manifold(verts: np.ndarray, tris: np.ndarray, labels: np.ndarray):
 
 
 def from_manifold(man, new_label: int):
-    """(verts, tris, labels) of a manifold; triangles that are not from one of our labelled
+    """The ``Piece`` of a manifold; triangles that are not from one of our labelled
     pieces (the cut polygon added by split_by_plane) get ``new_label``."""
     mesh = man.to_mesh64()
     verts = np.array(mesh.vert_properties, dtype=np.float64)[:, :3]
@@ -66,11 +55,11 @@ def from_manifold(man, new_label: int):
         labels = np.full(len(tris), new_label, dtype=np.int64)
     ours = np.repeat(run_id == piece_run_id(), np.diff(run_index))
     labels[~ours] = new_label
-    return verts, tris, labels
+    return Piece(verts, tris, labels)
 
 
 def group_shells(man, new_label: int, min_vol: float):
-    """Connected pieces of a manifold as (verts, tris, labels). ``decompose`` returns every
+    """Connected pieces of a manifold as ``Piece``s. ``decompose`` returns every
     closed shell on its own; a shell of negative volume is a hole (an island of the mesh
     touching the rest only at a point or nowhere) and is merged into the shell around it."""
     shells = split_shells(*from_manifold(man, new_label))
@@ -93,8 +82,8 @@ def group_shells(man, new_label: int, min_vol: float):
         if len(parts) == 1:
             out.append(parts[0])
             continue
-        offs = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
-        out.append((np.concatenate([p[0] for p in parts]),
-                    np.concatenate([p[1] + o for p, o in zip(parts, offs)]),
-                    np.concatenate([p[2] for p in parts])))
+        offs = np.cumsum([0] + [len(p.verts) for p in parts[:-1]])
+        out.append(Piece(np.concatenate([p.verts for p in parts]),
+                         np.concatenate([p.tris + o for p, o in zip(parts, offs)]),
+                         np.concatenate([p.labels for p in parts])))
     return out

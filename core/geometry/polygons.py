@@ -1,16 +1,10 @@
-"""The convexification result: convex imaginary cells with planar faces and provenance.
-
-Built from the labelled triangle meshes the cutting loop leaves (one closed convex mesh per
-cell). Faces are planar discs of a cell's triangles (``planar_faces``); every face lists its
-parts: the mesh boundary triangles it covers (BOUNDARY), the cells across it (CUT) or the
-hull/box face it lies on (HULL/BOX). A face that mixes kinds (a cut plane through a
-boundary triangle) has kind MIXED and several parts.
+"""Planar polygons in 2D frames: a basis of a plane, shoelace areas and the overlap area
+of convex polygons (Sutherland-Hodgman), vectorised over rows of padded (r, k, 2) arrays.
 """
 from __future__ import annotations
 import numpy as np
 
 
-# ---- geometry helpers ---------------------------------------------------------
 def plane_basis(n: np.ndarray):
     """(u, w) unit vectors spanning the plane with unit normal n, u x w = n; n is (k, 3)."""
     n = np.atleast_2d(n)

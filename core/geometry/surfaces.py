@@ -1,23 +1,39 @@
-"""The exterior volume: convex hull (or bounding box) minus the mesh's solid, in float64.
+"""Topology and measures of closed triangle surfaces: half-edges, manifold and non-manifold
+edge pairing, pinched vertices, shells, enclosed volume, winding numbers, coplanar groups.
 
-Every exterior triangle carries a label that traces it back to where it came from:
-``0 <= label < b`` is the mesh boundary triangle ``mesh.boundary_faces[label]``;
-``b <= label < b + n_container`` is container face ``label - b`` (a hull plane or a box
-side, see ``Exterior.container_planes``). The labels travel through manifold3d as
-``face_id``, which survives booleans and ``split_by_plane``.
-
-Overlapping tets. A mesh whose tets overlap (comb: two hexes folded in the source grid, so a
-reader-reoriented tet lies inside its neighbour) has no exterior of volume container minus
-``mesh.volume``: the sum of tet volumes counts the doubly covered space twice. The exterior
-here is the container minus the exact union of the tets, the only region imaginary cells can
-fill without overlapping the mesh. ``Exterior.overlap_volume`` (``mesh.volume`` minus that
-union) and ``Exterior.folded_pairs`` (the tets either side of each folded face) say where and
-by how much; the invariant that holds is ``volume == container_volume - solid_volume``.
+``Piece`` is the labelled closed surface every stage passes around: (verts (n, 3) float64,
+tris (t, 3) int64 outward, labels (t,) int64; what labels mean: ``convexify.labels``).
 """
 from __future__ import annotations
+from typing import NamedTuple
+
 import numpy as np
+from .tolerance import COPLANAR_COS, sliver_altitude
 from .triangles import sliver_mask, triangle_planes
 from ..graph import connected_components
+
+
+class Piece(NamedTuple):
+    """A closed, outward-oriented triangle surface whose triangles carry labels."""
+
+    verts: np.ndarray   # (n, 3) float64
+    tris: np.ndarray    # (t, 3) int64
+    labels: np.ndarray  # (t,) int64
+
+
+def concatenate_pieces(pieces):
+    """All pieces' arrays in one: (verts, tris (indices into the joint verts), labels,
+    vertex offsets (p+1,), triangle offsets (p+1,), piece of each triangle (t,)).
+    Plain (verts, tris, labels) tuples are taken as pieces too."""
+    pieces = [Piece(*c) for c in pieces]
+    nv = np.array([len(c.verts) for c in pieces])
+    nt = np.array([len(c.tris) for c in pieces])
+    vo = np.concatenate([[0], np.cumsum(nv)])
+    to = np.concatenate([[0], np.cumsum(nt)])
+    verts = np.concatenate([c.verts for c in pieces])
+    tris = np.concatenate([c.tris for c in pieces]) + np.repeat(vo[:-1], nt)[:, None]
+    labels = np.concatenate([c.labels for c in pieces])
+    return verts, tris, labels, vo, to, np.repeat(np.arange(len(pieces)), nt)
 
 
 def edge_keys(tris: np.ndarray):
@@ -53,6 +69,20 @@ def manifold_edge_pairs(tris: np.ndarray, n_verts: int):
     h1, h2 = order[first[two]], order[first[two] + 1]
     ok = start[h1] == end[h2]  # opposite directions: consistently oriented
     return h1[ok], h2[ok]
+
+
+def far_vertex_distances(verts: np.ndarray, tris: np.ndarray, n: np.ndarray, d: np.ndarray):
+    """Across every manifold edge: (t1, t2, s1, s2), the two triangles and the signed
+    distances of each one's far vertex (the corner off the edge) from the other's plane:
+    s1 = far vertex of t2 against plane (n, d)[t1], s2 = far vertex of t1 against t2's.
+    Both positive: a reflex edge; both near 0: coplanar neighbours."""
+    h1, h2 = manifold_edge_pairs(tris, len(verts))
+    t1, t2 = h1 // 3, h2 // 3
+    far1 = tris[t1, (h1 % 3 + 2) % 3]
+    far2 = tris[t2, (h2 % 3 + 2) % 3]
+    s1 = np.einsum("ij,ij->i", n[t1], verts[far2]) + d[t1]
+    s2 = np.einsum("ij,ij->i", n[t2], verts[far1]) + d[t2]
+    return t1, t2, s1, s2
 
 
 def nonmanifold_edge_pairs(verts: np.ndarray, tris: np.ndarray):
@@ -121,7 +151,8 @@ def split_nonmanifold_vertices(verts: np.ndarray, tris: np.ndarray):
 
 
 def surface_volume(verts: np.ndarray, tris: np.ndarray) -> float:
-    """Enclosed volume, taken about the first vertex to avoid cancellation far from 0."""
+    """Volume enclosed by an outward-oriented closed triangle mesh (divergence theorem),
+    taken about the first vertex to avoid cancellation far from the origin."""
     if len(tris) == 0:
         return 0.0
     p = verts[tris] - verts[tris[0, 0]]
@@ -138,7 +169,7 @@ def winding_number(verts: np.ndarray, tris: np.ndarray, p: np.ndarray) -> float:
 
 
 def split_shells(verts: np.ndarray, tris: np.ndarray, labels: np.ndarray) -> list:
-    """The vertex-connected shells of a triangle mesh as (verts, tris, labels) each, what
+    """The vertex-connected shells of a triangle mesh as a ``Piece`` each, what
     manifold3d's decompose gives, found in one vectorised pass (decompose copies the whole
     mesh per shell: quadratic on an exterior of thousands of pits)."""
     if len(tris) == 0:
@@ -152,7 +183,7 @@ def split_shells(verts: np.ndarray, tris: np.ndarray, labels: np.ndarray) -> lis
     for s0, s1 in zip(bounds[:-1], bounds[1:]):  # a loop over shells, each sliced once
         sel = order[s0:s1]
         vid, t = np.unique(tris[sel], return_inverse=True)
-        out.append((verts[vid], t.reshape(-1, 3).astype(np.int64), labels[sel]))
+        out.append(Piece(verts[vid], t.reshape(-1, 3).astype(np.int64), labels[sel]))
     return out
 
 
@@ -162,14 +193,10 @@ def flat_groups(verts: np.ndarray, tris: np.ndarray, tol: float) -> np.ndarray:
     convex surface). Slivers (altitude below tol / 1000) have no reliable plane: each joins
     the neighbouring group whose plane fits its vertices best."""
     n, d, area = triangle_planes(verts, tris)
-    h1, h2 = manifold_edge_pairs(tris, len(verts))
-    t1, t2 = h1 // 3, h2 // 3
-    far2 = tris[t2, (h2 % 3 + 2) % 3]
-    far1 = tris[t1, (h1 % 3 + 2) % 3]
-    sliver = sliver_mask(verts, tris, 1e-3 * tol)
-    flat = (np.abs(np.einsum("ij,ij->i", n[t1], verts[far2]) + d[t1]) <= tol) & (
-        np.abs(np.einsum("ij,ij->i", n[t2], verts[far1]) + d[t2]) <= tol
-    ) & (np.einsum("ij,ij->i", n[t1], n[t2]) > 1 - 1e-6) & ~sliver[t1] & ~sliver[t2]
+    t1, t2, s1, s2 = far_vertex_distances(verts, tris, n, d)
+    sliver = sliver_mask(verts, tris, sliver_altitude(tol))
+    flat = (np.abs(s1) <= tol) & (np.abs(s2) <= tol) & (
+        np.einsum("ij,ij->i", n[t1], n[t2]) > COPLANAR_COS) & ~sliver[t1] & ~sliver[t2]
     lab = connected_components(len(tris), t1[flat], t2[flat])
     if not sliver.any():
         return lab

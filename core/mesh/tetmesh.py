@@ -154,9 +154,10 @@ class TetMesh:
     @cached_property
     def hull_volume(self) -> float:
         """Volume of the convex hull of the boundary vertices."""
-        from ..geometry.hull import closed_volume, convex_hull
+        from ..geometry.hull import convex_hull
+        from ..geometry.surfaces import surface_volume
 
-        return closed_volume(*convex_hull(self.points[np.unique(self.boundary_faces)]))
+        return surface_volume(*convex_hull(self.points[np.unique(self.boundary_faces)]))
 
     def is_convex(self, rtol: float = 1e-9) -> bool:
         """True when the boundary is the convex hull: tets (which never overlap)

@@ -19,6 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..geometry.triangles import triangle_planes
 from ..mesh.tetmesh import FACE_VERTS, TetMesh
 
 TET_TET, TET_IMAGINARY, IMAGINARY_IMAGINARY, SEAM, EXTRA = 0, 1, 2, 3, 4
@@ -109,16 +110,12 @@ class SortGraph:
 
 
 def face_planes(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
-    """(k, 4) unit normal of (v1-v0)x(v2-v0) and offset d (n.x + d = 0) of each triangle."""
-    p = points[tris]
-    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    length = np.linalg.norm(n, axis=1)
-    if np.any(length == 0):
-        raise ValueError(f"{int(np.sum(length == 0))} degenerate (zero-area) faces")
-    n /= length[:, None]
-    # offset from the mean of the vertices: symmetric in the vertices, smaller rounding
-    d = -np.einsum("ij,ij->i", n, p.mean(axis=1))
-    return np.concatenate([n, d[:, None]], axis=1)
+    """(k, 4) unit normal of (v1-v0)x(v2-v0) and offset d (n.x + d = 0) of each triangle;
+    a zero-area triangle is an error here (the sort needs every interface's plane)."""
+    n, d, area = triangle_planes(points, tris)
+    if np.any(area == 0):
+        raise ValueError(f"{int(np.sum(area == 0))} degenerate (zero-area) faces")
+    return np.column_stack([n, d])
 
 
 def tet_tet_interfaces(mesh: TetMesh):

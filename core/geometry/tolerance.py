@@ -1,0 +1,80 @@
+"""Geometric tolerances of the convexification, all derived from one length: the mesh scale.
+
+Every length tolerance is a named fraction of the bounding-box diagonal ``scale``, so a mesh
+and a scaled copy of it are treated alike; the ratios that are not lengths (cosines, area
+and volume fractions) are named here too. ``Tolerance(scale)`` is built once per run and
+handed to the stages instead of float literals.
+
+The ratios, and why they are what they are:
+
+- ``REFLEX_RTOL`` (1e-6): an edge is reflex, a vertex in front of a plane, a cell convex,
+  only beyond this distance. It sits above the noise of float32 input coordinates (the
+  triangles of one flat CAD face are coplanar to about 1e-8 of the diagonal).
+- ``SNAP_RTOL`` (1e-10): vertices this close to a cutting plane are moved onto it.
+- ``CONTAINER_RTOL`` (1e-9): hull triangles this close to coplanar form one container face.
+- ``ON_PLANE_RTOL`` (1e-12): a boundary triangle lies *in* a container plane, to rounding.
+- ``SLIVER_RATIO`` (1e-3): a triangle whose smallest altitude is below this fraction of a
+  length tolerance has a plane set by rounding noise.
+- ``COPLANAR_COS`` (1 - 1e-6): unit normals this close are parallel (about 1.4e-3 rad).
+- ``DUST_RATIO`` (1e-6): slivers thinner than this fraction of the reflex tolerance are
+  rounding debris of a split.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+REFLEX_RTOL = 1e-6
+SNAP_RTOL = 1e-10
+CONTAINER_RTOL = 1e-9
+ON_PLANE_RTOL = 1e-12
+SLIVER_RATIO = 1e-3
+COPLANAR_COS = 1 - 1e-6
+DUST_RATIO = 1e-6
+MIN_VOLUME_RTOL = 1e-14   # pieces below this fraction of the container volume are slivers
+AREA_RTOL = 1e-9          # areas below this fraction of their face's are rounding, not contact
+VOLUME_RTOL = 1e-9        # relative tolerance of volume balances (exterior, merges)
+TINY = 1e-300             # guards divisions by a length, area or volume that may be 0
+
+
+def sliver_altitude(tol: float) -> float:
+    """Smallest altitude a triangle needs for its plane to be trusted at length ``tol``."""
+    return SLIVER_RATIO * tol
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Length tolerances of one mesh: ``scale`` is its bounding-box diagonal.
+
+    reflex:    reflex-edge, convexity and coplanarity distance (``REFLEX_RTOL * scale``)
+    snap:      distance within which vertices are snapped onto a cutting plane
+    container: coplanarity of hull triangles grouped into one container face
+    on_plane:  a boundary triangle lying in a container plane, to rounding
+    dust:      slivers thinner than this are dropped
+    """
+
+    scale: float
+
+    @property
+    def reflex(self) -> float:
+        return REFLEX_RTOL * self.scale
+
+    @property
+    def snap(self) -> float:
+        return SNAP_RTOL * self.scale
+
+    @property
+    def container(self) -> float:
+        return CONTAINER_RTOL * self.scale
+
+    @property
+    def on_plane(self) -> float:
+        return ON_PLANE_RTOL * self.scale
+
+    @property
+    def dust(self) -> float:
+        return DUST_RATIO * self.reflex
+
+    @staticmethod
+    def min_volume(container_volume: float) -> float:
+        """Pieces of at most this volume are slivers, too small to cut."""
+        return MIN_VOLUME_RTOL * max(container_volume, TINY)
