@@ -408,3 +408,97 @@ def test_bisector_plane_of_a_reflex_edge_leaves_both_sides_convex_there():
     plane = bisector_planes(v, t, t1[refl], t2[refl], triangle_planes(v, t)[0])[0]
     n = plane[:3] * np.sign(plane[0])
     assert np.allclose(n, [1 / np.sqrt(2), -1 / np.sqrt(2), 0]) and abs(plane[:3] @ [1, 1, 0.5] + plane[3]) < 1e-12
+
+
+# ---- real coordinates: the core works in the mesh's local frame ---------------------
+def test_a_small_part_far_from_the_origin_convexifies_like_at_the_origin():
+    """A 0.4-unit pit mesh at x = 5e6 (UTM metres): same cells as the unit one, scaled and
+    moved, in file coordinates; exterior volume the pit's, checker empty."""
+    from tetra_convexify.core.convexify.check import nonconvex_summary
+
+    base = pit_mesh()
+    s, shift = 0.4 / 3, np.array([5e6, -2e6, 1e3])
+    far = TetMesh(base.points * s + shift, base.tets)
+    c0, c1 = convexify(base, candidates=5), convexify(far, candidates=5)
+    assert c1.n_cells == c0.n_cells == 1
+    assert c1.exterior_volume == pytest.approx(s ** 3, rel=1e-7)
+    assert np.abs(c1.verts - shift).max() <= 0.4 * 1.01  # file coordinates
+    assert check_convexification(far, c1) == []
+    assert nonconvex_summary(far, c1)["hull_excess"] == 0
+
+
+def test_coordinates_that_cannot_resolve_the_mesh_are_refused_with_the_figures():
+    from tetra_convexify.core.errors import MeshError
+
+    base = pit_mesh()
+    tiny_far = TetMesh(base.points * 0.01 + 1e12, base.tets)  # 0.01 edges at 1e12
+    with pytest.raises(MeshError, match="float64 resolves"):
+        convexify(tiny_far)
+
+
+def test_parts_far_apart_are_refused_with_a_clear_message():
+    cube = grid_mesh(np.ones((1, 1, 1), bool))
+    n = len(cube.points)
+    two = TetMesh(np.concatenate([cube.points, cube.points + [1e9, 0, 0]]), np.concatenate([cube.tets, cube.tets + n]))
+    with pytest.raises(ValueError, match="far apart"):
+        convexify(two)
+
+
+# ---- merging convex neighbours ----------------------------------------------------------
+def _box_piece(lo, hi, labels):
+    from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh as mk
+
+    m = mk(np.ones((1, 1, 1), bool))
+    f = m.boundary_faces
+    v = lo + m.points * (np.asarray(hi, float) - lo)
+    u, inv = np.unique(f, return_inverse=True)
+    return v[u], inv.reshape(-1, 3), labels(v[u][inv.reshape(-1, 3)])
+
+
+def test_convex_neighbours_merge_and_an_l_shape_does_not():
+    """Two boxes on the two sides of cut 0: stacked to a box they merge into one cell of
+    their summed volume; an L (the top box over half the bottom one) stays two."""
+    from tetra_convexify.core.convexify.merging import merge_convex_neighbours
+    from tetra_convexify.core.geometry.surfaces import surface_volume
+
+    cut_base = 100  # labels below are "boundary"; 100 + 2*0 + side marks cut 0's faces
+
+    def lab(side):
+        return lambda p: np.where(np.all(np.abs(p[:, :, 2] - 1.0) < 1e-12, axis=1), cut_base + side, 0)
+
+    bottom = _box_piece(np.zeros(3), [2, 1, 1], lab(1))     # below z = 1: behind cut 0
+    top = _box_piece(np.array([0, 0, 1.0]), [2, 1, 2], lab(0))  # above: in front
+    plane = np.array([[0, 0, 1, -1.0]])
+    cells, merged = merge_convex_neighbours([bottom, top], 1e-9, cut_base, plane)
+    assert merged == 1 and len(cells) == 1
+    assert surface_volume(cells[0].verts, cells[0].tris) == pytest.approx(4.0, rel=1e-12)
+    half = _box_piece(np.array([0, 0, 1.0]), [1, 1, 2], lab(0))
+    cells, merged = merge_convex_neighbours([bottom, half], 1e-9, cut_base, plane)
+    assert merged == 0 and len(cells) == 2
+
+
+def test_merging_convex_neighbours_never_adds_cells_and_keeps_the_checker_empty():
+    rng = np.random.default_rng(3)
+    mask = np.ones((6, 6, 3), bool)
+    mask[:, :, 1:] = rng.random((6, 6, 2)) > 0.35
+    mesh = grid_mesh(mask)
+    for k in (1, 5):
+        plain = convexify(mesh, candidates=k, merge_convex=False)
+        merged = convexify(mesh, candidates=k)
+        assert merged.n_cells <= plain.n_cells
+        assert check_convexification(mesh, merged) == []
+
+
+def test_exact_convexity_count_sees_a_dent():
+    """convexity_violations: 0 for the cells of an axis-aligned voxel exterior (exactly
+    convex), > 0 once one vertex of a cell is pushed inwards."""
+    from tetra_convexify.core.convexify.check import convexity_violations
+
+    conv = convexify(pit_mesh())
+    assert convexity_violations(conv).max() == 0
+    dented = Convexification.from_arrays(conv.to_arrays())
+    v = dented.verts.copy()
+    c = v[dented.cell_vert_offsets[0]:dented.cell_vert_offsets[1]].mean(axis=0)
+    v[dented.cell_vert_offsets[0]] += 0.01 * (c - v[dented.cell_vert_offsets[0]])
+    dented.verts = v
+    assert convexity_violations(dented)[0] > 1e-4

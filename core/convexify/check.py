@@ -272,6 +272,11 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     rtol: relative tolerance of the volume sums; gtol: geometric tolerance relative to
     the mesh diagonal (convexity, planarity) and relative tolerance of area balances.
     """
+    from .cutting import local_mesh
+
+    # judged in the mesh's local frame: far from the origin, file coordinates cancel
+    mesh, frame = local_mesh(mesh)
+    conv = conv.in_frame(frame, to_file=False)
     problems: list[str] = []
     scale = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
     tol = gtol * scale
@@ -300,3 +305,75 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     problems += _check_coverage(mesh, conv, scale, gtol)
     problems += _check_parts(conv, area, vcell, tol, scale, gtol)
     return problems
+
+
+# ---- exact convexity --------------------------------------------------------------
+# Shewchuk's static error bound of orient3d evaluated in float64 on differences: a
+# determinant larger than this times its permanent has the sign it shows.
+ORIENT3D_ERRBOUND = (7.0 + 56.0 * np.finfo(float).eps) * np.finfo(float).eps
+VERTEX_ULPS = 4  # how far (in ulps of the largest coordinate) a constructed vertex may sit off its planes
+
+
+def _orient_rows(a, b, c, p):
+    """(det, bound): det((a-p), (b-p), (c-p)) per row (> 0: p in front of the outward
+    triangle a, b, c) and the float64 error bound of that evaluation."""
+    ad, bd, cd = a - p, b - p, c - p
+    bxc = np.cross(bd, cd)
+    det = np.einsum("ij,ij->i", ad, bxc)
+    ab = np.abs
+    perm = (ab(ad[:, 0]) * (ab(bd[:, 1] * cd[:, 2]) + ab(bd[:, 2] * cd[:, 1]))
+            + ab(ad[:, 1]) * (ab(bd[:, 2] * cd[:, 0]) + ab(bd[:, 0] * cd[:, 2]))
+            + ab(ad[:, 2]) * (ab(bd[:, 0] * cd[:, 1]) + ab(bd[:, 1] * cd[:, 0])))
+    return -det, ORIENT3D_ERRBOUND * perm
+
+
+def convexity_violations(conv: Convexification, frame=None):
+    """Per cell, the largest distance (in the frame's units) by which one of its vertices is
+    certainly in front of one of its triangles' planes: the orientation exceeds the float64
+    error bound of its evaluation plus ``VERTEX_ULPS`` ulps of the coordinates (the rounding
+    of a vertex constructed on a cut plane), so rounding cannot have made it.
+    0 for a cell that is convex as stored, up to rounding. ``frame``: a ``LocalFrame`` to
+    evaluate in (file coordinates far from 0 cancel); None evaluates as stored."""
+    verts = conv.verts if frame is None else frame.to_local(conv.verts)
+    # vertices made by a cut are rounded to float64: up to a few ulps off the planes they lie on
+    slack = VERTEX_ULPS * float(np.spacing(np.abs(verts).max())) if len(verts) else 0.0
+    vo, to = conv.cell_vert_offsets, conv.cell_tri_offsets
+    n = conv.n_cells
+    out = np.zeros(n)
+    tri_cell = _rows(to)
+    nv = np.diff(vo)
+    chunk = 2_000_000
+    bounds = np.r_[0, np.cumsum(nv[tri_cell])]
+    starts = np.r_[0, np.flatnonzero(np.diff(bounds[1:] // chunk)) + 1, len(tri_cell)]
+    for s0, s1 in zip(starts[:-1], starts[1:]):  # chunks of (triangle, vertex) pairs
+        t = np.arange(s0, s1)
+        c = nv[tri_cell[t]]
+        tt = np.repeat(t, c)
+        vv = expand_ranges(vo[tri_cell[t]], c)
+        tri = conv.tris[tt]
+        det, bound = _orient_rows(verts[tri[:, 0]], verts[tri[:, 1]], verts[tri[:, 2]], verts[vv])
+        area2 = np.linalg.norm(np.cross(verts[tri[:, 1]] - verts[tri[:, 0]], verts[tri[:, 2]] - verts[tri[:, 0]]), axis=1)
+        dist = np.where(det > bound + area2 * slack, det / np.maximum(area2, 1e-300), 0.0)
+        np.maximum.at(out, tri_cell[tt], dist)
+    return out
+
+
+def nonconvex_summary(mesh, conv: Convexification, rel_volume: float = 1e-3, abs_volume_rtol: float = 1e-9) -> dict:
+    """Non-convex cells of ``conv`` two ways, in the mesh's local frame: ``exact``, cells
+    with a vertex certainly in front of one of their triangles' planes (beyond the float64
+    error bound: ``convexity_violations``), with the deepest such vertex relative to the
+    diagonal (``max_depth``); and ``hull_excess``, cells whose exact convex hull exceeds
+    them by more than ``rel_volume`` of their volume and ``abs_volume_rtol`` of the
+    diagonal cubed (what a glTF consumer that takes hulls would see)."""
+    if conv.n_cells == 0:
+        return {"exact": 0, "max_depth": 0.0, "hull_excess": 0}
+    from .cutting import local_mesh
+
+    local, frame = local_mesh(mesh)
+    lc = conv.in_frame(frame, to_file=False)
+    scale = float(np.linalg.norm(local.bounds[1] - local.bounds[0]))
+    depth = convexity_violations(lc)
+    bad = np.flatnonzero(depth > 0)
+    defect = hull_defects(lc, bad) if len(bad) else np.zeros(0)
+    excess = (defect > rel_volume * lc.cell_volume[bad]) & (defect > abs_volume_rtol * scale ** 3)
+    return {"exact": int(len(bad)), "max_depth": float(depth.max() / scale), "hull_excess": int(excess.sum())}

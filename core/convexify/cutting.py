@@ -16,16 +16,18 @@ from dataclasses import dataclass, field
 import numpy as np
 from .cut_selection import convexity_violators, reflex_edges, score_planes
 from ..geometry.hull import hull_gap
-from .merging import merge_thin_cells
+from .merging import merge_convex_neighbours, merge_thin_cells
 from .exterior import Exterior, exterior_volume
 from .labels import BEHIND, FRONT, LabelScheme, Piece
 from ..geometry.manifold_io import group_shells, to_manifold
-from ..geometry.surfaces import surface_volume
+from ..geometry.surfaces import hole_triangles, surface_volume
 from ..geometry.tolerance import REFLEX_RTOL, SNAP_RTOL, TINY, Tolerance  # noqa: F401 (re-exported)
 from ..geometry.triangles import triangle_planes
 from .result import Convexification
 from .assembly import build_convexification
 from ..mesh.tetmesh import TetMesh
+from ..geometry.frame import RESOLUTION_RTOL, LocalFrame
+from ..errors import MeshError
 from .result import ConvexifyCancelled
 
 
@@ -118,9 +120,15 @@ def _side_ok(kids, n, d, eps, facing):
 
 
 def _measure(verts, tris, tol):
-    """What every accepted cut must reduce: (reflex edges, 0), or for a piece without reflex
-    edges (0, triangles with a vertex in front of their plane: a pinched piece)."""
+    """What every accepted cut must reduce: (reflex edges, plus the edges of islands inside
+    the piece, 0), or for a piece without either (0, triangles with a vertex in front of
+    their plane: a pinched piece)."""
     r = int(reflex_edges(verts, tris, tol)[2].sum())
+    holes = hole_triangles(verts, tris)
+    if len(holes):
+        # an island inside the piece: each of its edges may become reflex once a cut
+        # attaches it to the outside, so it counts as that many reflex edges
+        return (r + (3 * len(holes)) // 2, 0)
     if r:
         return (r, 0)
     # No reflex edge is not yet convex: a pinch (coincident copies of a vertex), or many
@@ -246,6 +254,8 @@ def _candidate_tiers(piece: Piece, cfg: CutSettings, rng, k: int, reflex_bonus: 
     pool = np.unique(np.concatenate([t1[refl], t2[refl]]))
     if len(pool) == 0:
         pool = convexity_violators(verts, tris, cfg.tol)
+    if len(pool) == 0:  # convex shells around an island: planes of the island's faces
+        pool = hole_triangles(verts, tris)
     n, d, _ = triangle_planes(verts, tris)
     planes = np.column_stack([n, d])
     reflex_pts = None
@@ -300,7 +310,8 @@ class _Progress:
 
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
               progress=None, should_cancel=None, reflex_bonus: bool = True,
-              ext: Exterior | None = None, max_elongation: float | None = None) -> Convexification:
+              ext: Exterior | None = None, max_elongation: float | None = None,
+              merge_convex: bool = True) -> Convexification:
     """Split the exterior volume of ``mesh`` into convex imaginary cells.
 
     candidates:    k, random candidate triangles per cut (paper: 1..20)
@@ -312,11 +323,15 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
                    (False: the paper's plain crossing count)
     max_elongation: split convex cells whose longest principal extent exceeds this many
                    times the next one (None: never; see ``elongation_plane``)
+    merge_convex:  after cutting, merge neighbouring cells whose union is convex
+                   (``merge_convex_neighbours``; False: keep every cut, as the paper does)
     """
     if int(candidates) < 1:
         raise ValueError(f"candidates must be at least 1, got {candidates}")
     t0 = time.perf_counter()
-    if ext is None:
+    file_mesh, frame = mesh, None
+    if ext is None:  # the core works in the mesh's local frame (an exterior given is used as it is)
+        mesh, frame = local_mesh(mesh)
         ext = exterior_volume(mesh, exterior)
     tolerance = Tolerance(ext.scale)
     cfg = CutSettings(tol=tolerance.reflex, eps=tolerance.snap, min_vol=Tolerance.min_volume(ext.container_volume),
@@ -356,9 +371,41 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
             continue
         run.add_cut(chosen, result, stack, n_reflex, stall, stalled=allow_equal)
     cells, merged = merge_thin_cells(run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, should_cancel)
-    seconds = time.perf_counter() - t0
-    return build_convexification(
-        mesh, ext, cells, cut_base=cfg.labels.cut_base, n_cuts=run.n_cuts, seconds=seconds, candidates=k, seed=seed,
-        rejected=run.rejected, stuck=run.stuck, tol=cfg.tol, cut_planes=np.array(run.cut_planes).reshape(-1, 4),
+    cut_planes = np.array(run.cut_planes).reshape(-1, 4)
+    if merge_convex and max_elongation is None:  # merging would undo the elongation splits
+        cells, more = merge_convex_neighbours(cells, cfg.tol, cfg.labels.cut_base, cut_planes, should_cancel)
+        merged += more
+    conv = build_convexification(
+        mesh, ext, cells, cut_base=cfg.labels.cut_base, n_cuts=run.n_cuts, seconds=0.0, candidates=k, seed=seed,
+        rejected=run.rejected, stuck=run.stuck, tol=cfg.tol, cut_planes=cut_planes,
         absorbed=run.absorbed, snap_tol=cfg.eps, merged=merged,
     )
+    if frame is not None:
+        conv = conv.in_frame(frame)
+        conv.mesh_volume = float(file_mesh.volume)
+    conv.seconds = time.perf_counter() - t0
+    return conv
+
+
+_TOPOLOGY = ("_faces", "neighbors", "boundary_tet", "boundary_local", "boundary_faces")
+
+
+def local_mesh(mesh: TetMesh):
+    """(the mesh in its local frame, the frame): same tets, ids and topology (computed
+    topology is shared, not recomputed), points about the bounding-box centre in units of
+    a power of two near the diagonal. A mesh whose file coordinates cannot resolve its own
+    extent finely enough to write the cells back is refused with the figures."""
+    frame = LocalFrame.of_points(mesh.bounds)
+    if frame.resolution() > RESOLUTION_RTOL:
+        far = float(np.max(np.abs(mesh.bounds)))
+        diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+        raise MeshError(
+            f"coordinates reach {far:.6g} but the mesh's diagonal is only {diag:.3g}: float64 resolves "
+            f"{np.spacing(far):.3g} there, {frame.resolution():.2g} of the extent "
+            f"(at most {RESOLUTION_RTOL:g} needed); translate the mesh nearer the origin", mesh.source)
+    local = TetMesh(frame.to_local(mesh.points), mesh.tets, cell_ids=mesh.cell_ids, reoriented=mesh.reoriented,
+                    dropped=mesh.dropped, source=mesh.source)
+    for name in _TOPOLOGY:  # topology does not depend on coordinates
+        if name in mesh.__dict__:
+            local.__dict__[name] = mesh.__dict__[name]
+    return local, frame

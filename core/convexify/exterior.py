@@ -25,6 +25,7 @@ from ..geometry.triangles import triangle_planes
 
 
 EXTERIOR_KINDS = ("hull", "bbox")
+THIN_RTOL = 1e-16  # a container this small against the diagonal cubed is a sliver of space
 
 
 @dataclass(eq=False)
@@ -233,6 +234,14 @@ def exterior_volume(mesh: TetMesh, exterior: str = "hull", min_volume_rtol: floa
     else:
         cv, ct, cside, planes = _box_mesh(mesh.bounds[0], mesh.bounds[1])
     container = to_manifold(cv, ct, LabelScheme(b, len(planes)).container(cside))
+    if float(container.volume()) < THIN_RTOL * scale ** 3:
+        # float64 cannot tell a point from the faces of so thin a container (their planes
+        # are set to about 1e-16 / its thinness): the exterior would not be exact
+        raise ValueError(
+            f"{mesh.source or 'mesh'}: its {exterior} container's volume is only "
+            f"{float(container.volume()) / scale ** 3:.2g} of its diagonal cubed (at least {THIN_RTOL:g} needed): "
+            "parts far apart compared with their size, or a mesh this thin all along, cannot be convexified "
+            "exactly in float64 (convexify the parts separately)")
     ext = container - solid
     if ext.status() != manifold3d.Error.NoError:
         raise ValueError(f"manifold3d failed on the exterior boolean ({ext.status().name})")

@@ -17,8 +17,9 @@ from .cut_selection import convexity_violators, reflex_edges
 from .labels import LabelScheme, Piece
 from ..geometry.manifold_io import from_manifold, to_manifold
 from ..geometry.surfaces import concatenate_pieces, surface_volume
-from ..geometry.tolerance import DUST_RATIO, TINY, VOLUME_RTOL
-from ..geometry.triangles import triangle_planes
+from ..geometry.tolerance import COPLANAR_COS, DUST_RATIO, TINY, VOLUME_RTOL, sliver_altitude
+from ..geometry.triangles import sliver_mask, triangle_planes
+from ..graph import expand_ranges
 
 
 MAX_TRIES = 6  # unions tried per thin cell
@@ -131,3 +132,144 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
     return [c for c, a in zip(cells, alive) if a], merged
 
 
+
+# ---- convex neighbours (Hertel-Mehlhorn) -----------------------------------------
+MERGE_ROUNDS = 12        # rounds of matching; each merges at most one partner per cell
+_PAIR_CHUNK = 4_000_000  # (triangle, vertex) entries of one test block
+
+
+def _cut_neighbours(labels, t_cell, scheme: LabelScheme):
+    """(a, b, cut id) rows, a < b, of cells with faces on opposite sides of the same cut."""
+    cm = scheme.is_cut(labels)
+    key = np.unique(np.stack([scheme.cut_id(labels[cm]), scheme.cut_side(labels[cm]), t_cell[cm]], axis=1),
+                    axis=0).reshape(-1, 3)
+    front, behind = key[key[:, 1] == 0], key[key[:, 1] == 1]
+    from ..graph import _pair_join
+
+    i, j = _pair_join(front[:, 0], behind[:, 0])
+    a, b, cid = front[i, 2], behind[j, 2], front[i, 0]
+    ok = a != b
+    rows = np.stack([np.minimum(a, b), np.maximum(a, b), cid], axis=1)[ok]
+    return np.unique(rows, axis=0).reshape(-1, 3)
+
+
+def _union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, tol):
+    """(r,) whether every vertex of b lies within ``tol`` behind every usable triangle plane
+    of a that is not in the cut plane, and the same with a and b swapped. For two convex
+    cells on either side of one plane this holds exactly when their union is convex (the
+    union is then the intersection of both cells' other half-spaces)."""
+    ok = np.ones(len(rows), dtype=bool)
+    for x, y in ((0, 1), (1, 0)):
+        a, b, cid = rows[:, x], rows[:, y], rows[:, 2]
+        nt = to[a + 1] - to[a]
+        r_t = np.repeat(np.arange(len(rows)), nt)
+        t = expand_ranges(to[a], nt)
+        p = cut_planes[cid[r_t]]
+        in_cut = (np.abs(np.einsum("ij,ij->i", n[t], p[:, :3])) > COPLANAR_COS) & (
+            np.abs(np.einsum("ikj,ij->ik", verts[tris[t]], p[:, :3]) + p[:, 3:4]).max(axis=1) <= tol)
+        keep = usable[t] & ~in_cut
+        r_t, t = r_t[keep], t[keep]
+        nv = (vo[b + 1] - vo[b])[r_t]
+        bounds = np.r_[0, np.cumsum(nv)]
+        starts = np.r_[0, np.flatnonzero(np.diff(bounds[1:] // _PAIR_CHUNK)) + 1, len(t)]
+        for s0, s1 in zip(starts[:-1], starts[1:]):  # chunks bound the memory
+            c = nv[s0:s1]
+            tt = np.repeat(t[s0:s1], c)
+            vv = expand_ranges(vo[b[r_t[s0:s1]]], c)
+            dist = np.einsum("ij,ij->i", n[tt], verts[vv]) + d[tt]
+            bad = np.repeat(r_t[s0:s1], c)[dist > tol]
+            ok[bad] = False
+    return ok
+
+
+def _matching(rows, score):
+    """A set of rows no two of which share a cell: each cell proposes its best row (lowest
+    score), mutual proposals are taken, repeated on what is left (vectorised rounds)."""
+    take = np.zeros(len(rows), dtype=bool)
+    free = np.ones(len(rows), dtype=bool)
+    n = int(rows[:, :2].max()) + 1 if len(rows) else 0
+    for _ in range(8):  # a few proposal rounds
+        idx = np.flatnonzero(free)
+        if not len(idx):
+            break
+        # best row per cell, over both columns
+        cand = np.concatenate([np.stack([rows[idx, 0], idx], 1), np.stack([rows[idx, 1], idx], 1)])
+        co = np.lexsort((cand[:, 1], score[cand[:, 1]], cand[:, 0]))
+        cand = cand[co]
+        first = np.r_[True, cand[1:, 0] != cand[:-1, 0]]
+        best = np.full(n, -1, dtype=np.int64)
+        best[cand[first, 0]] = cand[first, 1]
+        mutual = idx[(best[rows[idx, 0]] == idx) & (best[rows[idx, 1]] == idx)]
+        if not len(mutual):
+            break
+        take[mutual] = True
+        used = np.zeros(n, dtype=bool)
+        used[rows[mutual, :2].ravel()] = True
+        free &= ~used[rows[:, 0]] & ~used[rows[:, 1]]
+    return np.flatnonzero(take)
+
+
+def merge_convex_neighbours(cells: list, tol: float, cut_base: int, cut_planes: np.ndarray, should_cancel=None):
+    """Merge cells across their cut faces while the union stays convex within ``tol``
+    (Hertel and Mehlhorn's idea for convex partitions: a cut that separates two pieces
+    whose union is convex was not needed). In rounds: every pair of cells on the two sides
+    of a cut is tested at once (``_union_convex``), a matching of the passing pairs is
+    merged by an exact manifold3d union, and a union that is not one closed convex piece
+    conserving volume and labels is not taken. Returns (cells, merged count)."""
+    cells = [Piece(*c) for c in cells]
+    scheme = LabelScheme(0, cut_base)  # only the cut labels are decoded here
+    cut_planes = np.asarray(cut_planes, dtype=np.float64).reshape(-1, 4)
+    merged = 0
+    failed = np.zeros(0, dtype=np.int64)  # a * n_cells + b of unions that did not pass
+    for _ in range(MERGE_ROUNDS):
+        if len(cells) < 2 or not len(cut_planes):
+            break
+        verts, tris, labels, vo, to, t_cell = concatenate_pieces(cells)
+        rows = _cut_neighbours(labels, t_cell, scheme)
+        if len(failed) and len(rows):
+            rows = rows[~np.isin(rows[:, 0] * len(cells) + rows[:, 1], failed)]
+        if not len(rows):
+            break
+        n, d, _ = triangle_planes(verts, tris)
+        usable = ~sliver_mask(verts, tris, sliver_altitude(tol))
+        rows = rows[_union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, tol)]
+        if not len(rows):
+            break
+        vol = np.bincount(t_cell, weights=_signed_tet_volumes(verts, tris, vo, t_cell), minlength=len(cells))
+        # small cells first: merging them removes the cells that carry least
+        pick = rows[_matching(rows, np.minimum(vol[rows[:, 0]], vol[rows[:, 1]]))]
+        alive = np.ones(len(cells), dtype=bool)
+        changed = np.zeros(len(cells), dtype=bool)
+        bad = []
+        for a, b, _c in pick:  # a loop over the merges of this round
+            if should_cancel is not None and should_cancel():
+                from .result import ConvexifyCancelled
+
+                raise ConvexifyCancelled("convexification cancelled")
+            union = to_manifold(*cells[a]) + to_manifold(*cells[b])
+            if not union.is_empty() and len(union.decompose()) == 1:
+                v, t, lab = from_manifold(union, -1)
+                if not (lab < 0).any() and abs(surface_volume(v, t) - vol[a] - vol[b]) <= VOLUME_RTOL * max(
+                        vol[a] + vol[b], TINY) + tol ** 3 and is_convex_within(v, t, tol):
+                    cells[a] = Piece(v, t, lab)
+                    alive[b] = False
+                    changed[a] = True
+                    continue
+            bad.append(a * len(cells) + b)
+        done = int((~alive).sum())
+        if not done:
+            break
+        merged += done
+        # failures between unchanged cells stay failures, under the ids after removal
+        fa, fb = np.divmod(np.concatenate([failed, np.asarray(bad, dtype=np.int64)]), len(cells))
+        stay = alive[fa] & alive[fb] & ~changed[fa] & ~changed[fb]
+        new_id = np.cumsum(alive) - 1
+        cells = [c for c, a in zip(cells, alive) if a]
+        failed = new_id[fa[stay]] * len(cells) + new_id[fb[stay]]
+    return cells, merged
+
+
+def _signed_tet_volumes(verts, tris, vo, t_cell):
+    """Per triangle: its cone's volume about its cell's first vertex (sums to cell volumes)."""
+    q = verts[tris] - verts[vo[:-1]][t_cell][:, None, :]
+    return np.einsum("ij,ij->i", np.cross(q[:, 0], q[:, 1]), q[:, 2]) / 6.0

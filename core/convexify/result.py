@@ -119,6 +119,23 @@ class Convexification:
         }
         return out | {old: out[new] for old, new in STATS_ALIASES.items()}
 
+    def in_frame(self, frame, to_file: bool = True) -> "Convexification":
+        """This result with its geometry mapped by a ``LocalFrame``: from local to file
+        coordinates (``to_file``) or back. Lengths scale by ``frame.scale``, areas by its
+        square, volumes by its cube; topology and provenance stay as they are."""
+        from dataclasses import replace
+
+        s = frame.scale if to_file else 1.0 / frame.scale
+        pts = frame.to_file if to_file else frame.to_local
+        pl = frame.planes_to_file if to_file else frame.planes_to_local
+        return replace(
+            self, verts=pts(self.verts).reshape(-1, 3), face_planes=pl(self.face_planes), cut_planes=pl(self.cut_planes),
+            container_planes=pl(self.container_planes), face_area=self.face_area * s * s,
+            part_area=self.part_area * s * s, contact_area=self.contact_area * s * s, cut_area=self.cut_area * s * s,
+            cell_volume=self.cell_volume * s ** 3, exterior_volume=self.exterior_volume * s ** 3,
+            container_volume=self.container_volume * s ** 3, mesh_volume=self.mesh_volume * s ** 3,
+        )
+
     def to_arrays(self) -> dict:
         out = {}
         for f in fields(self):

@@ -118,6 +118,23 @@ def _insert(verts: np.ndarray, tris: np.ndarray, p: int, height: np.ndarray, thr
     raise ValueError(f"convex hull: the horizon of point {p} is not a simple loop (degenerate input)")
 
 
+def _extreme_tetrahedron(q: np.ndarray):
+    """Indices of 4 points spanning a positively oriented tetrahedron of large volume
+    (extreme in x, farthest from it, from their line, from their plane), or None."""
+    i0 = int(np.argmin(q[:, 0]))
+    i1 = int(np.argmax(np.linalg.norm(q - q[i0], axis=1)))
+    e = q[i1] - q[i0]
+    if not np.any(e):
+        return None
+    i2 = int(np.argmax(np.linalg.norm(np.cross(q - q[i0], e), axis=1)))
+    n = np.cross(e, q[i2] - q[i0])
+    h = (q - q[i0]) @ n
+    i3 = int(np.argmax(np.abs(h)))
+    if h[i3] == 0:
+        return None
+    return np.array([i0, i1, i2, i3] if h[i3] > 0 else [i0, i2, i1, i3])
+
+
 def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (vertices (h, 3) float64, triangles (t, 3) int64), outward oriented, such that
     no input point lies beyond any face by more than roundoff (``OUTSIDE_RTOL``, see above).
@@ -142,7 +159,19 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rtol = OUTSIDE_RTOL * float(np.linalg.norm(hi - lo))
     q = pts - centre
     hv = verts - centre
-    cand = np.flatnonzero(_beyond(q, *_face_planes(hv, tris, rtol)))
+    planes = _face_planes(hv, tris, rtol)
+    if _beyond(hv, *planes).any():
+        # QuickHull's output is not convex (seen on small cells of nearly coplanar points):
+        # build the hull from scratch, beneath-beyond from a tetrahedron of extreme points
+        start = _extreme_tetrahedron(q)
+        if start is None:
+            raise ValueError("convex hull: the points are coplanar")
+        verts, hv = pts[start], q[start]
+        tris = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]], dtype=np.int64)
+        rest = np.setdiff1d(np.arange(len(pts)), start)
+        cand = rest[_beyond(q[rest], *_face_planes(hv, tris, rtol))]
+    else:
+        cand = np.flatnonzero(_beyond(q, *planes))
     if len(cand) == 0:
         return verts, tris
     # insert the missed points one at a time (a few dozen on real meshes); each stays a vertex

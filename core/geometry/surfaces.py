@@ -225,3 +225,19 @@ def flat_groups(verts: np.ndarray, tris: np.ndarray, tol: float) -> np.ndarray:
         lab[s_[o][first]] = g[o][first]
         known[s_[o][first]] = True
     return lab
+
+
+def hole_triangles(verts: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Triangles of the inner shells of a closed surface: vertex-connected shells of
+    negative enclosed volume (an island of solid floating inside the region, whose surface
+    faces into it). A region with such a hole is not convex however flat its shells are."""
+    if len(tris) == 0:
+        return np.zeros(0, np.int64)
+    comp = connected_components(len(verts), np.concatenate([tris[:, 0], tris[:, 1]]),
+                                np.concatenate([tris[:, 1], tris[:, 2]]))
+    tc = comp[tris[:, 0]]
+    if tc.min() == tc.max():
+        return np.zeros(0, np.int64)
+    p = verts[tris] - verts[tris[0, 0]]  # one origin: each closed shell's volume does not depend on it
+    vol = np.bincount(tc, weights=np.einsum("ij,ij->i", np.cross(p[:, 0], p[:, 1]), p[:, 2]), minlength=len(verts))
+    return np.flatnonzero(vol[tc] < 0)
