@@ -229,13 +229,33 @@ def _ranked(scores: np.ndarray) -> np.ndarray:
     return o[np.isfinite(scores[o])]
 
 
-def _first_accepted(piece, planes, cfg, n_reflex, cut_id, allow_equal):
-    """Try ``planes`` in order: (result, plane, rejections before it), or (None, None, all)."""
+def _outlook(result):
+    """What a cut leaves to do, lower is better: (children not yet convex, their summed
+    measures)."""
+    counts = result[1]
+    return (sum(c != (0, 0) for c in counts), tuple(map(sum, zip(*counts))))
+
+
+def _first_accepted(piece, planes, cfg, n_reflex, cut_id, allow_equal, lookahead: int = 1):
+    """Try ``planes`` in order: (result, plane, rejections), or (None, None, all). With
+    ``lookahead`` > 1, that many accepted cuts are made and the one leaving the least work
+    (``_outlook``) is kept; rejections count the planes tried before the first accepted."""
+    best, rejections = None, len(planes)
+    accepted = 0
     for i, plane in enumerate(planes):  # nearly always the first plane is accepted
         result = _try_cut(piece, plane, cfg, n_reflex, cut_id, allow_equal)
-        if result is not None:
-            return result, plane, i
-    return None, None, len(planes)
+        if result is None:
+            continue
+        if best is None:
+            rejections = i
+        if best is None or _outlook(result) < _outlook(best[0]):
+            best = (result, plane)
+        accepted += 1
+        if accepted >= lookahead:
+            break
+    if best is None:
+        return None, None, len(planes)
+    return best[0], best[1], rejections
 
 
 def _candidate_tiers(piece: Piece, cfg: CutSettings, rng, k: int, reflex_bonus: bool, stall: int):
@@ -311,7 +331,7 @@ class _Progress:
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
               progress=None, should_cancel=None, reflex_bonus: bool = True,
               ext: Exterior | None = None, max_elongation: float | None = None,
-              merge_convex: bool = True) -> Convexification:
+              merge_convex: bool = True, lookahead: int = 1) -> Convexification:
     """Split the exterior volume of ``mesh`` into convex imaginary cells.
 
     candidates:    k, random candidate triangles per cut (paper: 1..20)
@@ -323,6 +343,8 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
                    (False: the paper's plain crossing count)
     max_elongation: split convex cells whose longest principal extent exceeds this many
                    times the next one (None: never; see ``elongation_plane``)
+    lookahead:     cuts actually made per piece among the best-scored candidates, keeping
+                   the one that leaves the fewest non-convex children (1: the best score)
     merge_convex:  after cutting, merge neighbouring cells whose union is convex
                    (``merge_convex_neighbours``; False: keep every cut, as the paper does)
     """
@@ -359,7 +381,8 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
             continue
         result = None
         for planes, counted, allow_equal in _candidate_tiers(piece, cfg, rng, k, reflex_bonus, stall):
-            result, chosen, rejections = _first_accepted(piece, planes, cfg, n_reflex, run.n_cuts, allow_equal)
+            result, chosen, rejections = _first_accepted(piece, planes, cfg, n_reflex, run.n_cuts, allow_equal,
+                                                         lookahead)
             run.rejected += rejections if counted else 0
             if result is not None:
                 break

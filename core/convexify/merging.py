@@ -15,6 +15,7 @@ import numpy as np
 
 from .cut_selection import convexity_violators, reflex_edges
 from .labels import LabelScheme, Piece
+from ..geometry.hull import hull_gap
 from ..geometry.manifold_io import from_manifold, to_manifold
 from ..geometry.surfaces import concatenate_pieces, surface_volume
 from ..geometry.tolerance import COPLANAR_COS, DUST_RATIO, TINY, VOLUME_RTOL, sliver_altitude
@@ -249,8 +250,11 @@ def merge_convex_neighbours(cells: list, tol: float, cut_base: int, cut_planes: 
             union = to_manifold(*cells[a]) + to_manifold(*cells[b])
             if not union.is_empty() and len(union.decompose()) == 1:
                 v, t, lab = from_manifold(union, -1)
+                # a flat L-shaped union shows no reflex edge and no solid violator: its
+                # hull's surface does (hull_gap, as the cutting loop asks small pieces)
                 if not (lab < 0).any() and abs(surface_volume(v, t) - vol[a] - vol[b]) <= VOLUME_RTOL * max(
-                        vol[a] + vol[b], TINY) + tol ** 3 and is_convex_within(v, t, tol):
+                        vol[a] + vol[b], TINY) + tol ** 3 and is_convex_within(v, t, tol) \
+                        and hull_gap(v, t, tol) <= tol:
                     cells[a] = Piece(v, t, lab)
                     alive[b] = False
                     changed[a] = True
