@@ -21,20 +21,25 @@ from . import native
 def gather_ranges(ptr: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     """Concatenated index ranges ptr[v]:ptr[v+1] for v in ``nodes``."""
     st = ptr[nodes]
-    ln = ptr[nodes + 1] - st
-    cs = np.cumsum(ln)
+    return expand_ranges(st, ptr[nodes + 1] - st, dtype=ptr.dtype)
+
+
+def expand_ranges(starts: np.ndarray, lengths: np.ndarray, dtype=np.int64) -> np.ndarray:
+    """Concatenated index ranges starts[i]:starts[i]+lengths[i] (the CSR expansion);
+    ``expand_ranges(0, lengths)`` ranks each item within its group."""
+    lengths = np.asarray(lengths)
+    cs = np.cumsum(lengths)
     total = int(cs[-1]) if len(cs) else 0
     if total == 0:
-        return np.zeros(0, dtype=ptr.dtype)
-    return np.repeat(st - (cs - ln), ln) + np.arange(total, dtype=ptr.dtype)
+        return np.zeros(0, dtype=dtype)
+    return np.repeat(starts - (cs - lengths), lengths) + np.arange(total, dtype=dtype)
 
 
 def expand_counts(cnt: np.ndarray):
     """For runs of lengths ``cnt`` (r,): (owner, rank), each (sum(cnt),): the run each element
     belongs to and its position within the run."""
     cnt = np.asarray(cnt)
-    owner = np.repeat(np.arange(len(cnt)), cnt)
-    return owner, np.arange(len(owner)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    return np.repeat(np.arange(len(cnt)), cnt), expand_ranges(0, cnt)
 
 
 def csr(n: int, src: np.ndarray, dst: np.ndarray):

@@ -1,17 +1,18 @@
-"""The convexification result: convex imaginary cells with planar faces and provenance.
+"""The convexification result: ``Convexification``, plain numpy arrays of convex imaginary
+cells (vertices, triangles, planar faces with loops and planes) and their provenance.
 
-Built from the labelled triangle meshes the cutting loop leaves (one closed convex mesh per
-cell). Faces are planar discs of a cell's triangles (``planar_faces``); every face lists its
-parts: the mesh boundary triangles it covers (BOUNDARY), the cells across it (CUT) or the
-hull/box face it lies on (HULL/BOX). A face that mixes kinds (a cut plane through a
-boundary triangle) has kind MIXED and several parts.
+Every face lists its parts: the mesh boundary triangles it covers (BOUNDARY), the cells
+across it (CUT) or the hull/box face it lies on (HULL/BOX); a face that mixes kinds (a cut
+plane through a boundary triangle) has kind MIXED and several parts. The interface arrays
+(contacts with boundary triangles, cut pairs with their planes) are what the sorting graph
+reads. ``to_arrays``/``from_arrays`` save and load it (results saved under older field
+names still load).
 """
 from __future__ import annotations
 from dataclasses import MISSING, dataclass, fields
 import numpy as np
 
 
-# ---- the result -----------------------------------------------------------------
 BOUNDARY, CUT, HULL, BOX, MIXED = 0, 1, 2, 3, 4
 
 # Names printed by earlier releases, kept beside the new ones for one release.
@@ -117,6 +118,23 @@ class Convexification:
             "seconds": round(float(self.seconds), 3),
         }
         return out | {old: out[new] for old, new in STATS_ALIASES.items()}
+
+    def in_frame(self, frame, to_file: bool = True) -> "Convexification":
+        """This result with its geometry mapped by a ``LocalFrame``: from local to file
+        coordinates (``to_file``) or back. Lengths scale by ``frame.scale``, areas by its
+        square, volumes by its cube; topology and provenance stay as they are."""
+        from dataclasses import replace
+
+        s = frame.scale if to_file else 1.0 / frame.scale
+        pts = frame.to_file if to_file else frame.to_local
+        pl = frame.planes_to_file if to_file else frame.planes_to_local
+        return replace(
+            self, verts=pts(self.verts).reshape(-1, 3), face_planes=pl(self.face_planes), cut_planes=pl(self.cut_planes),
+            container_planes=pl(self.container_planes), face_area=self.face_area * s * s,
+            part_area=self.part_area * s * s, contact_area=self.contact_area * s * s, cut_area=self.cut_area * s * s,
+            cell_volume=self.cell_volume * s ** 3, exterior_volume=self.exterior_volume * s ** 3,
+            container_volume=self.container_volume * s ** 3, mesh_volume=self.mesh_volume * s ** 3,
+        )
 
     def to_arrays(self) -> dict:
         out = {}

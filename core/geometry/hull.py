@@ -11,10 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .tolerance import TINY
+from .triangles import triangle_normals
+
 # A point counts as outside a face (a, b, c) when det(b - a, c - a, p - a) exceeds this
 # times |b - a| |c - a| D (D: the point set's diagonal): a few hundred times the float64
 # roundoff of that determinant, so a distance of about 1e-13 D over a well-shaped face.
 OUTSIDE_RTOL = 1e-13
+HULL_SLIVER_RTOL = 1e-9  # hull triangles thinner than this times the extent have noisy planes
 _CHUNK = 1 << 22  # entries of one (points, faces) determinant block
 
 
@@ -22,7 +26,7 @@ def _face_planes(verts: np.ndarray, tris: np.ndarray, rtol: float):
     """Unnormalised outward normals n, offsets n.a, and each face's outside threshold."""
     a = verts[tris[:, 0]]
     e1, e2 = verts[tris[:, 1]] - a, verts[tris[:, 2]] - a
-    n = np.cross(e1, e2)
+    n = triangle_normals(verts, tris)
     thr = rtol * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
     return n, np.einsum("ij,ij->i", n, a), thr
 
@@ -40,7 +44,7 @@ def _beyond(pts: np.ndarray, n: np.ndarray, nd: np.ndarray, thr: np.ndarray) -> 
     unit, off = n / nl[:, None], nd / nl
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     k = int(np.clip(round((len(pts) / 64) ** (1 / 3)), 1, 12))
-    size = np.maximum((hi - lo) / k, 1e-300)
+    size = np.maximum((hi - lo) / k, TINY)
     cell = np.minimum(((pts - lo) / size).astype(np.int64), k - 1)
     key = (cell[:, 0] * k + cell[:, 1]) * k + cell[:, 2]
     order = np.argsort(key, kind="stable")
@@ -114,6 +118,23 @@ def _insert(verts: np.ndarray, tris: np.ndarray, p: int, height: np.ndarray, thr
     raise ValueError(f"convex hull: the horizon of point {p} is not a simple loop (degenerate input)")
 
 
+def _extreme_tetrahedron(q: np.ndarray):
+    """Indices of 4 points spanning a positively oriented tetrahedron of large volume
+    (extreme in x, farthest from it, from their line, from their plane), or None."""
+    i0 = int(np.argmin(q[:, 0]))
+    i1 = int(np.argmax(np.linalg.norm(q - q[i0], axis=1)))
+    e = q[i1] - q[i0]
+    if not np.any(e):
+        return None
+    i2 = int(np.argmax(np.linalg.norm(np.cross(q - q[i0], e), axis=1)))
+    n = np.cross(e, q[i2] - q[i0])
+    h = (q - q[i0]) @ n
+    i3 = int(np.argmax(np.abs(h)))
+    if h[i3] == 0:
+        return None
+    return np.array([i0, i1, i2, i3] if h[i3] > 0 else [i0, i2, i1, i3])
+
+
 def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (vertices (h, 3) float64, triangles (t, 3) int64), outward oriented, such that
     no input point lies beyond any face by more than roundoff (``OUTSIDE_RTOL``, see above).
@@ -138,7 +159,19 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rtol = OUTSIDE_RTOL * float(np.linalg.norm(hi - lo))
     q = pts - centre
     hv = verts - centre
-    cand = np.flatnonzero(_beyond(q, *_face_planes(hv, tris, rtol)))
+    planes = _face_planes(hv, tris, rtol)
+    if _beyond(hv, *planes).any():
+        # QuickHull's output is not convex (seen on small cells of nearly coplanar points):
+        # build the hull from scratch, beneath-beyond from a tetrahedron of extreme points
+        start = _extreme_tetrahedron(q)
+        if start is None:
+            raise ValueError("convex hull: the points are coplanar")
+        verts, hv = pts[start], q[start]
+        tris = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]], dtype=np.int64)
+        rest = np.setdiff1d(np.arange(len(pts)), start)
+        cand = rest[_beyond(q[rest], *_face_planes(hv, tris, rtol))]
+    else:
+        cand = np.flatnonzero(_beyond(q, *planes))
     if len(cand) == 0:
         return verts, tris
     # insert the missed points one at a time (a few dozen on real meshes); each stays a vertex
@@ -163,15 +196,6 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     remap = np.full(len(hv), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     return exact[used], remap[tris]
-
-
-def closed_volume(verts: np.ndarray, tris: np.ndarray) -> float:
-    """Volume enclosed by an outward-oriented closed triangle mesh (divergence theorem),
-    taken about the first vertex to avoid cancellation far from the origin."""
-    if len(tris) == 0:
-        return 0.0
-    p = verts[tris] - verts[tris[0, 0]]
-    return float(np.einsum("ij,ij->i", np.cross(p[:, 0], p[:, 1]), p[:, 2]).sum() / 6.0)
 
 
 def point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
@@ -220,7 +244,7 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
         return 0.0  # flat: no interior to be non-convex about
     # inside a convex polytope the nearest boundary point lies on the nearest facet plane
     n, d, _ = triangle_planes(hv, ht)
-    solid = ~sliver_mask(hv, ht, 1e-9 * float(np.ptp(hv, axis=0).max()))
+    solid = ~sliver_mask(hv, ht, HULL_SLIVER_RTOL * float(np.ptp(hv, axis=0).max()))
     p, q = verts[tris], hv[ht]
     pts = _samples(p)
     gap = 0.0
@@ -232,7 +256,7 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
     if limit is not None:
         # spatially coherent chunks against only the triangles near them: past ``limit``
         # the exact distance no longer matters
-        hs = hs[np.lexsort((hs[:, 2], hs[:, 1], np.floor(hs[:, 0] / max(np.ptp(hs[:, 0]) / 8, 1e-300))))]
+        hs = hs[np.lexsort((hs[:, 2], hs[:, 1], np.floor(hs[:, 0] / max(np.ptp(hs[:, 0]) / 8, TINY))))]
         plo, phi = p.min(axis=1), p.max(axis=1)
     for s in range(0, len(hs), 128):
         c = hs[s:s + 128]
