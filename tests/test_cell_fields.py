@@ -83,7 +83,7 @@ def test_table_compositor_agrees_on_a_cell_field():
     assert mean < MEAN_BOUND and p99 < P99_BOUND, (mean * 255, p99 * 255)
 
 
-LIT = dict(ambient=0.5, diffuse=0.7, specular=0.4, exponent=8.0, headlight=True)
+LIT = dict(ambient=0.5, diffuse=0.7, specular=0.4, exponent=8.0)
 
 
 @pytest.fixture(scope="module")

@@ -317,13 +317,13 @@ def test_splitting_long_cells_removes_spurious_cycles():
 
     def grouped_tets(conv):
         g = build_sort_graph(mesh, conv)
-        return [sum(len(x) for x in mpvo_order(g, direction=d, mesh=mesh).groups) for d in dirs]
+        return [sum(len(x) for x in mpvo_order(g, direction=d, mesh=mesh, resolve=False).groups) for d in dirs]
 
     plain = convexify(mesh)
     split = convexify(mesh, max_elongation=3.0)
     assert check_convexification(mesh, split) == []
     assert split.n_cells > plain.n_cells
-    assert max(grouped_tets(plain)) > 100  # the spurious cycles exist without the split
+    assert max(grouped_tets(plain)) > 100  # the raw graph has the spurious cycles without the split
     assert max(grouped_tets(split)) == 0
 
 
