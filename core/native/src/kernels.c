@@ -142,23 +142,31 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     if (n < 0 || m < 0) return TC_EINPUT;
     *n_groups = 0; *n_levels = 0;
     if (n == 0) return 0;
-    int32_t *indeg = (int32_t *)calloc((size_t)n, sizeof(int32_t));
+    (void)src; (void)dst; /* the half-edges carry the same adjacency */
+    int32_t *indeg = (int32_t *)malloc(sizeof(int32_t) * (size_t)n);
     if (!indeg) return TC_ENOMEM;
     const double h0 = h[0], h1 = h[1], h2 = h[2], h3 = h[3];
-    /* orientation and in-degrees in one pass over the interfaces */
+    /* orientation: one streaming pass over the planes */
     for (int32_t i = 0; i < m; i++) {
         const double *p = plane + 4 * (size_t)i;
         double d = p[0] * h0 + p[1] * h1 + p[2] * h2 + p[3] * h3;
-        int8_t s = (int8_t)((d > 0) - (d < 0));
-        sgn[i] = s;
-        if (s > 0) indeg[dst[i]]++;
-        else if (s < 0) indeg[src[i]]++;
+        sgn[i] = (int8_t)((d > 0) - (d < 0));
+    }
+    /* in-degrees node by node (sequential writes, no scattered increments), and the
+     * sources as the first level of the queue */
+    int32_t tail = 0;
+    for (int32_t u = 0; u < n; u++) {
+        int32_t c = 0;
+        for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
+            int32_t code = he[2 * k + 1];
+            int8_t s = sgn[code >> 1];
+            c += ((code & 1) ? s : -s) > 0; /* the neighbour is behind u */
+        }
+        indeg[u] = c;
+        if (c == 0) seq[tail++] = u;
     }
     /* Kahn with a FIFO queue: the queue is the order, and it is a concatenation of the
      * levels (a node enters when its last predecessor, of the current level, leaves) */
-    int32_t tail = 0;
-    for (int32_t u = 0; u < n; u++)
-        if (indeg[u] == 0) seq[tail++] = u;
     int32_t head = 0, levels = 0;
     while (head < tail) {
         int32_t level_end = tail;
