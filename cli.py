@@ -73,6 +73,10 @@ def _convex_args(sub):
 def _convexification(mesh, args):
     from .core.convexify.cutting import convexify
 
+    if getattr(args, "cells", None):  # saved by convexify --save: checked against the mesh
+        from .core.convexify.saved import load_cells
+
+        return load_cells(args.cells, mesh)
     if args.candidates < 1:
         raise UsageError("--candidates must be at least 1")
     if args.max_elongation and args.max_elongation < 1:
@@ -90,6 +94,11 @@ def cmd_convexify(args):
 
         export_cells(conv, args.export)
         out["export"] = str(args.export)
+    if args.save:
+        from .core.convexify.saved import save_cells
+
+        save_cells(args.save, mesh, conv)
+        out["save"] = str(args.save)
     return out
 
 
@@ -192,7 +201,7 @@ def cmd_render(args):
 
         conv = _convexification(mesh, args) if args.method == "convex" else None
         graph = build_sort_graph(mesh, conv) if args.method != "centroid" else None
-        eye, direction = (None, camera.direction) if camera.orthographic else (camera.eye, None)
+        eye, direction = (None, camera.forward) if camera.orthographic else (camera.eye, None)
         t = time.perf_counter()
         res = sort_view(args.method, mesh, graph, eye=eye, direction=direction)
         sort_ms = 1000 * (time.perf_counter() - t)
@@ -256,6 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("mesh")
     _convex_args(s)
     s.add_argument("--export", help="write the cells (.obj .ply .stl .glb .gltf)")
+    s.add_argument("--save", help="CELLS.npz: keep the convexification for sort/render --cells")
     s = sub.add_parser("sort", help="back-to-front order for one view; timing as JSON")
     s.add_argument("mesh")
     _view_args(s)
@@ -263,6 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     _convex_args(s)
     s.add_argument("--out", help="ORDER.npy: tet ids of the input file, back to front")
     s.add_argument("--repeat", type=int, default=1, help="median of N sorts")
+    s.add_argument("--cells", help="CELLS.npz from convexify --save (instead of convexifying again)")
     s = sub.add_parser("render", help="render an image (CPU exact/compositor, or the GPU path)")
     s.add_argument("mesh")
     _view_args(s)
@@ -276,6 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--light", choices=["none", "ambient", "diffuse", "specular"], default="none")
     s.add_argument("--field", help="point field (default: the first)")
     s.add_argument("--engine", choices=["cpu", "gpu"], default="cpu")
+    s.add_argument("--cells", help="CELLS.npz from convexify --save (instead of convexifying again)")
     _convex_args(s)
     s = sub.add_parser("batch", help="tools/batch.py in Blender: convexify a folder, export, turntable frames, report")
     s.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of tools/batch.py (--input DIR --output DIR ...)")
