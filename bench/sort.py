@@ -10,7 +10,7 @@ about 1.8% of the tet count, each with up to 24 contacts: many small cells), and
 "convexify", core.convexify's (3 long boxes with thousands of contacts each).
 
 Methods, each the median over the views (perspective eyes around the mesh and
-orthographic directions), per-view work only (graphs and cell centres are built once):
+orthographic directions) of the best of --repeat sorts, per-view work only (graphs and cell centres are built once):
   native    exact MPVO on tets + imaginary cells, compiled kernel (core/native)
   numpy     the same sort on the numpy path (the reference; TETRA_CONVEXIFY_KERNEL=numpy)
   plain     the native kernel on the tets only (no imaginary cells, no heuristic)
@@ -135,7 +135,7 @@ def _with_kernel(name, f):
             os.environ[native.ENV_KERNEL] = old
 
 
-def bench_one(target: int, n_views: int, conv_kind: str):
+def bench_one(target: int, n_views: int, conv_kind: str, repeat: int = 3):
     size = size_for("tunnel_block", target)
     if conv_kind == "convexify":
         from tetra_convexify.core.convexify.cutting import convexify
@@ -160,14 +160,19 @@ def bench_one(target: int, n_views: int, conv_kind: str):
     times = {k: [] for k in ("native", "numpy", "plain", "nc", "vtk")}
     levels = []
     for v in views:  # interleave the methods so that load changes hit all alike
-        r = _with_kernel("native", lambda: mpvo_order(graph, mesh=mesh, **v))
-        times["native"].append(r.sort_seconds)
+        best = {k: [] for k in times}
+        for _ in range(repeat):
+            r = _with_kernel("native", lambda: mpvo_order(graph, mesh=mesh, **v))
+            best["native"].append(r.sort_seconds)
+            best["numpy"].append(_with_kernel("numpy", lambda: mpvo_order(graph, mesh=mesh, **v)).sort_seconds)
+            best["plain"].append(_with_kernel("native", lambda: mpvo_order(tets_graph, mesh=mesh, **v)).sort_seconds)
+            best["nc"].append(_with_kernel("numpy", lambda: mpvo_nc_order(graph, mesh=mesh, **v)).sort_seconds)
+            if vtk_run is not None:
+                best["vtk"].append(vtk_run(v))
         levels.append(r.levels)
-        times["numpy"].append(_with_kernel("numpy", lambda: mpvo_order(graph, mesh=mesh, **v)).sort_seconds)
-        times["plain"].append(_with_kernel("native", lambda: mpvo_order(tets_graph, mesh=mesh, **v)).sort_seconds)
-        times["nc"].append(_with_kernel("numpy", lambda: mpvo_nc_order(graph, mesh=mesh, **v)).sort_seconds)
-        if vtk_run is not None:
-            times["vtk"].append(vtk_run(v))
+        for k, t in best.items():  # the best of the repeats: the least disturbed by other load
+            if t:
+                times[k].append(min(t))
     med = {k: float(np.median(t)) if t else float("nan") for k, t in times.items()}
     return mesh, graph, build, med, int(np.median(levels))
 
@@ -177,6 +182,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="10k and 100k tets, 4 views")
     ap.add_argument("--sizes", type=int, nargs="*", default=None, help="target tet counts")
     ap.add_argument("--views", type=int, default=None, help="views per size (default 6, quick 4)")
+    ap.add_argument("--repeat", type=int, default=3, help="sorts per view and method; the fastest counts")
     ap.add_argument("--conv", choices=("hand", "convexify", "both"), default="hand",
                     help="imaginary cells: exact voxel boxes built by hand, core.convexify, or both")
     args = ap.parse_args(argv)
@@ -185,7 +191,7 @@ def main(argv=None):
     sizes = args.sizes or ([10_000, 100_000] if args.quick else [10_000, 30_000, 100_000, 500_000, 1_300_000])
     n_views = args.views or (4 if args.quick else 6)
     bw = copy_bandwidth()
-    print(f"per-view sort, median of {n_views} views; Mc/s = million tets per second; "
+    print(f"per-view sort, median over {n_views} views of the best of {args.repeat}; Mc/s = million tets per second; "
           f"numpy copy bandwidth {bw / 1e9:.1f} GB/s (read + write)")
     head = (f"{'conv':>9} {'tets':>9} {'imag':>6} {'lvls':>5} {'build s':>7} | {'native':>14} {'numpy':>14} "
             f"{'plain':>14} {'nc':>14} {'vtk':>14} | {'vtk/native':>10} {'numpy/native':>12} {'native/plain':>12} "
@@ -194,7 +200,7 @@ def main(argv=None):
     print("-" * len(head))
     kinds = ("hand", "convexify") if args.conv == "both" else (args.conv,)
     for n, kind in ((n, kind) for n in sizes for kind in kinds):
-        mesh, graph, build, med, lv = bench_one(n, n_views, kind)
+        mesh, graph, build, med, lv = bench_one(n, n_views, kind, args.repeat)
         cell = lambda k: f"{med[k] * 1e3:6.1f}ms {mesh.n_tets / med[k] / 1e6:5.1f}"  # noqa: E731
         nbytes = kernel_bytes(graph)
         print(f"{kind:>9} {mesh.n_tets:9d} {graph.n_imaginary:6d} {lv:5d} {build:7.2f} | {cell('native')} "
