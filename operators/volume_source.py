@@ -62,19 +62,31 @@ def object_graph(ob):
     return storage.cached(ob.data, "graph", lambda: build_sort_graph(mesh, conv))
 
 
-def object_sort(ob, eye=None, direction=None, method=None):
-    """Order for one view, in the object's local coordinates; records the timing."""
-    from ..core.visibility.sort import sort_view
-
+def _sort_inputs(ob, method=None):
+    """(method, mesh, graph): everything a sort needs, read from bpy on the main thread."""
     mesh = storage.load_mesh(ob.data)
     method = method or ob.tetra.sort_method
     if method == "convex" and storage.load_convexification(ob.data) is None:
         # Without imaginary cells the convex method would silently be MPVO-NC.
         method = "nc" if not mesh.is_convex() else "convex"
+    return method, mesh, object_graph(ob)
+
+
+def _timed_sort(name, method, mesh, graph, view):
+    """sort_view without bpy (safe on the worker thread); records the timing."""
+    from ..core.visibility.sort import sort_view
+
     t = time.perf_counter()
-    res = sort_view(method, mesh, object_graph(ob), eye=eye, direction=direction)
-    _sort_info[ob.name] = {"sort_ms": 1000 * (time.perf_counter() - t), "cyclic_groups": len(res.groups), "method": method}
+    res = sort_view(method, mesh, graph, **view)
+    _sort_info[name] = {"sort_ms": 1000 * (time.perf_counter() - t), "cyclic_groups": len(res.groups),
+                        "method": method, "kernel": getattr(res, "kernel", "numpy")}
     return res
+
+
+def object_sort(ob, eye=None, direction=None, method=None):
+    """Order for one view, in the object's local coordinates; records the timing."""
+    method, mesh, graph = _sort_inputs(ob, method)
+    return _timed_sort(ob.name, method, mesh, graph, {"eye": eye, "direction": direction})
 
 
 def last_sort_info(ob):
@@ -102,13 +114,25 @@ def make_source(ob):
     name = ob.name
     mesh = storage.load_mesh(ob.data)
 
+    from ..core.visibility.background import BackgroundSorter
+
+    state = {}
+
     def sort(eye4):
         e = np.asarray(eye4, dtype=np.float64)
-        target = bpy.data.objects.get(name)
-        if e[3] == 0.0:
-            return object_sort(target, direction=e[:3] / np.linalg.norm(e[:3]))
-        return object_sort(target, eye=e[:3] / e[3])
+        view = {"direction": e[:3] / np.linalg.norm(e[:3])} if e[3] == 0.0 else {"eye": e[:3] / e[3]}
+        if not _use_worker():  # renders and scripts want this view's order, now
+            return object_sort(bpy.data.objects.get(name), **view)
+        if "sorter" not in state:  # inputs fixed for this source (a change makes a new one)
+            inputs = _sort_inputs(bpy.data.objects.get(name))
+            state["sorter"] = BackgroundSorter(lambda v: _timed_sort(name, *inputs, v))
+        sorter = state["sorter"]
+        res = sorter.request(tuple(np.round(e, 12)), view)
+        if not sorter.idle():  # the last order is drawn meanwhile: redraw when the new one is in
+            _watch(sorter)
+        return res
 
+    sort.state = state  # the sorter, for tests and final renders
     from . import preferences
 
     prefs = preferences.get()
@@ -117,6 +141,31 @@ def make_source(ob):
     return VolumeSource(mesh=mesh, field=object_field(ob, mesh), table=lambda: object_table(bpy.data.objects.get(name)),
                         sort=sort, light=object_light(ob), enabled=True, version=version,
                         max_tets_navigating=limit)
+
+
+def _use_worker() -> bool:
+    """Sort on a worker thread in the interactive viewport, never in background Blender."""
+    return not bpy.app.background
+
+
+_watched: list = []
+
+
+def _watch(sorter):
+    if sorter not in _watched:
+        _watched.append(sorter)
+    if not bpy.app.timers.is_registered(_poll_sorters):
+        bpy.app.timers.register(_poll_sorters, first_interval=0.02)
+
+
+def _poll_sorters():
+    """Main-thread timer: redraw once a background sort has finished."""
+    done = [s for s in _watched if s.idle()]
+    for s in done:
+        _watched.remove(s)
+    if done:
+        _redraw_views()
+    return 0.02 if _watched else None
 
 
 def _redraw_views():

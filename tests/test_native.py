@@ -195,3 +195,27 @@ def test_cli_json_says_which_kernel_ran(tmp_path):
     r = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "info", str(path)], env=env,
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "none.so" in r.stderr
+
+
+def test_triangle_primitives_are_bit_equal_to_numpy(monkeypatch):
+    from tetra_convexify.core.geometry.surfaces import surface_volume
+    from tetra_convexify.core.geometry.triangles import triangle_planes
+
+    rng = np.random.default_rng(7)
+    for t in range(60):
+        nv, nt = int(rng.integers(3, 200)), int(rng.integers(0, 400))
+        v = rng.normal(size=(nv, 3)) * 10 ** rng.uniform(-3, 3) + rng.normal(size=3) * 100
+        tris = rng.integers(0, nv, (nt, 3))
+        if nt and t % 3 == 0:
+            tris[0, 1] = tris[0, 0]  # a zero-area triangle keeps a zero normal
+        got = {}
+        for k in ("numpy", "native"):
+            monkeypatch.setenv(native.ENV_KERNEL, k)
+            got[k] = (*triangle_planes(v, tris), surface_volume(v, tris))
+        for a, b in zip(got["numpy"], got["native"]):
+            assert np.array_equal(a, b), t
+    # an index out of range: the reference's IndexError, not a crash in C
+    monkeypatch.setenv(native.ENV_KERNEL, "native")
+    assert native.triangle_planes(v, tris + nv) is None
+    with pytest.raises(IndexError):
+        triangle_planes(v, tris + nv)

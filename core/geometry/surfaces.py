@@ -16,6 +16,7 @@ by how much; the invariant that holds is ``volume == container_volume - solid_vo
 """
 from __future__ import annotations
 import numpy as np
+from .. import native
 from .triangles import sliver_mask, triangle_planes
 from ..graph import connected_components
 
@@ -121,7 +122,12 @@ def split_nonmanifold_vertices(verts: np.ndarray, tris: np.ndarray):
 
 
 def surface_volume(verts: np.ndarray, tris: np.ndarray) -> float:
-    """Enclosed volume, taken about the first vertex to avoid cancellation far from 0."""
+    """Enclosed volume, taken about the first vertex to avoid cancellation far from 0
+    (core/native computes the same bits when it runs)."""
+    if native.kernel() == "native":
+        v = native.surface_volume(verts, tris)
+        if v is not None:
+            return v
     if len(tris) == 0:
         return 0.0
     p = verts[tris] - verts[tris[0, 0]]

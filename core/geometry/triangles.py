@@ -17,8 +17,16 @@ by how much; the invariant that holds is ``volume == container_volume - solid_vo
 from __future__ import annotations
 import numpy as np
 
+from .. import native
+
 
 def triangle_planes(verts: np.ndarray, tris: np.ndarray):
+    """(unit normals (t, 3), offsets d (t,) with n.x + d = 0, areas (t,)); core/native
+    computes the same bits when it runs, this numpy code is the reference."""
+    if native.kernel() == "native":
+        out = native.triangle_planes(verts, tris)
+        if out is not None:
+            return out
     p = verts[tris]
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     area2 = np.linalg.norm(n, axis=1)

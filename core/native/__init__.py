@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 1  # must equal TC_ABI in kernels.c
+ABI = 2  # must equal TC_ABI in kernels.c
 
 
 class NativeUnavailable(RuntimeError):
@@ -64,6 +64,12 @@ def _bind(lib):
     lib.tc_abi_version.argtypes = []
     lib.tc_scc.restype = _i32
     lib.tc_scc.argtypes = [_i32, _i32p, _i32p, _i32p, ctypes.c_void_p]
+    i64, f64ref = ctypes.c_int64, ctypes.POINTER(ctypes.c_double)
+    i64p = np.ctypeslib.ndpointer(np.int64, flags="C_CONTIGUOUS")
+    lib.tc_triangle_planes.restype = _i32
+    lib.tc_triangle_planes.argtypes = [i64, _f64p, i64, i64p, _f64p, _f64p, _f64p]
+    lib.tc_surface_volume.restype = _i32
+    lib.tc_surface_volume.argtypes = [i64, _f64p, i64, i64p, _f64p, f64ref]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref]
@@ -173,6 +179,41 @@ def _f64(a):
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
+def _tri_args(verts, tris):
+    v = _f64(verts)
+    t = np.ascontiguousarray(tris, dtype=np.int64)
+    if v.ndim != 2 or v.shape[1] != 3 or t.ndim != 2 or t.shape[1] != 3:
+        return None
+    return v, t
+
+
+def triangle_planes(verts, tris, lib=None):
+    """(normals (t, 3), offsets (t,), areas (t,)) bit-equal to geometry.triangles'
+    numpy reference; None when the input is not plain (v, 3) / (t, 3) arrays with
+    indices in range (the caller then runs the reference, which raises or wraps)."""
+    args = _tri_args(verts, tris)
+    if args is None:
+        return None
+    v, t = args
+    nt = len(t)
+    n, d, a = np.empty((nt, 3)), np.empty(nt), np.empty(nt)
+    if (lib or library()).tc_triangle_planes(len(v), v, nt, t, n, d, a) < 0:
+        return None
+    return n, d, a
+
+
+def surface_volume(verts, tris, lib=None):
+    """Enclosed volume, bit-equal to geometry.surfaces.surface_volume; None as above."""
+    args = _tri_args(verts, tris)
+    if args is None:
+        return None
+    v, t = args
+    out = ctypes.c_double(0.0)
+    if (lib or library()).tc_surface_volume(len(v), v, len(t), t, np.empty(max(len(t), 1)), ctypes.byref(out)) < 0:
+        return None
+    return out.value
+
+
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:
     """(2e, 2) int32 rows (other, iface*2 + is_dst) from a SortGraph's csr."""
     he = np.empty((len(iface), 2), dtype=np.int32)
@@ -215,6 +256,17 @@ def self_test(lib) -> None:
     assert lab[0] < lab[2] < lab[4], f"scc self-test: labels {lab.tolist()} not topological"
     assert lev[lab[0]] == 0 and lev[lab[2]] == 1 and lev[lab[4]] == 2 and lev[lab[5]] == 0, \
         f"scc self-test: levels {lev.tolist()}"
+    # triangles: the unit cube's surface (volume 1, areas 1/2, planes of the faces)
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    tris = np.array([t for a, b, c, e in quads for t in ((a, b, c), (a, c, e))], np.int64)
+    vol = surface_volume(cube + 5.0, tris, lib)
+    assert vol == 1.0, f"surface_volume self-test: {vol}"
+    n, d, a = triangle_planes(cube, tris, lib)
+    assert np.all(a == 0.5) and np.all(np.abs(n).sum(axis=1) == 1), "triangle_planes self-test: areas/normals"
+    assert np.all(np.einsum("ij,kj->ik", n, cube)[np.arange(12)[:, None], tris] + d[:, None] == 0), \
+        "triangle_planes self-test: offsets"
+    assert triangle_planes(cube, tris + 8, lib) is None, "triangle_planes self-test: bad index accepted"
 
 
 def label() -> str:

@@ -25,7 +25,8 @@ TARGETS = {
     "macos-arm64": ("aarch64-macos.11.0", "libtetra_kernels.dylib", "macosx_11_0_arm64"),
 }
 # Portable code only (no -march): the binary runs on every CPU of its platform.
-CFLAGS = ["-std=c99", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror", "-s"]
+# No fused multiply-add: the triangle primitives must round exactly like numpy.
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror", "-s"]
 
 
 class NativeBuildError(RuntimeError):
