@@ -198,7 +198,8 @@ def test_cli_json_says_which_kernel_ran(tmp_path):
 
 
 def test_triangle_primitives_are_bit_equal_to_numpy(monkeypatch):
-    from tetra_convexify.core.geometry.surfaces import surface_volume
+    """Same bits and same order: the convexification takes the same decisions."""
+    from tetra_convexify.core.geometry.surfaces import manifold_edge_pairs, surface_volume
     from tetra_convexify.core.geometry.triangles import triangle_planes
 
     rng = np.random.default_rng(7)
@@ -211,11 +212,11 @@ def test_triangle_primitives_are_bit_equal_to_numpy(monkeypatch):
         got = {}
         for k in ("numpy", "native"):
             monkeypatch.setenv(native.ENV_KERNEL, k)
-            got[k] = (*triangle_planes(v, tris), surface_volume(v, tris))
+            got[k] = (*triangle_planes(v, tris), surface_volume(v, tris), *manifold_edge_pairs(tris, nv))
         for a, b in zip(got["numpy"], got["native"]):
             assert np.array_equal(a, b), t
     # an index out of range: the reference's IndexError, not a crash in C
     monkeypatch.setenv(native.ENV_KERNEL, "native")
-    assert native.triangle_planes(v, tris + nv) is None
+    assert native.triangle_planes(v, tris + nv) is None and native.manifold_edge_pairs(tris + nv, nv) is None
     with pytest.raises(IndexError):
         triangle_planes(v, tris + nv)

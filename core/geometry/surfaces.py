@@ -46,7 +46,12 @@ def undirected_edge_groups(start: np.ndarray, end: np.ndarray, n_verts: int):
 
 def manifold_edge_pairs(tris: np.ndarray, n_verts: int):
     """Pairs of half-edges (h1, h2) forming manifold edges: the undirected edge is used by
-    exactly two half-edges running in opposite directions. Half-edge h = 3*tri + corner."""
+    exactly two half-edges running in opposite directions. Half-edge h = 3*tri + corner.
+    core/native gives the same pairs in the same order when it runs."""
+    if native.kernel() == "native":
+        out = native.manifold_edge_pairs(tris, n_verts)
+        if out is not None:
+            return out
     start, end, _, _ = edge_keys(tris)
     order, new, grp, cnt = undirected_edge_groups(start, end, n_verts)
     first = np.flatnonzero(new)

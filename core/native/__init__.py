@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 2  # must equal TC_ABI in kernels.c
+ABI = 3  # must equal TC_ABI in kernels.c
 
 
 class NativeUnavailable(RuntimeError):
@@ -70,6 +70,8 @@ def _bind(lib):
     lib.tc_triangle_planes.argtypes = [i64, _f64p, i64, i64p, _f64p, _f64p, _f64p]
     lib.tc_surface_volume.restype = _i32
     lib.tc_surface_volume.argtypes = [i64, _f64p, i64, i64p, _f64p, f64ref]
+    lib.tc_manifold_edge_pairs.restype = i64
+    lib.tc_manifold_edge_pairs.argtypes = [i64, i64, i64p, i64p, i64p, i64p]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref]
@@ -202,6 +204,21 @@ def triangle_planes(verts, tris, lib=None):
     return n, d, a
 
 
+def manifold_edge_pairs(tris, n_verts: int, lib=None):
+    """(h1, h2) equal to geometry.surfaces.manifold_edge_pairs' (same pairs, same order);
+    None when an index is outside 0..n_verts-1 (the caller runs the reference)."""
+    t = np.ascontiguousarray(tris, dtype=np.int64)
+    if t.ndim != 2 or t.shape[1] != 3:
+        return None
+    nh = 3 * len(t)
+    h1, h2 = np.empty(nh // 2 + 1, np.int64), np.empty(nh // 2 + 1, np.int64)
+    k = (lib or library()).tc_manifold_edge_pairs(int(n_verts), len(t), t,
+                                                  np.empty(nh + 2 * (int(n_verts) + 1), np.int64), h1, h2)
+    if k < 0:
+        return None
+    return h1[:k], h2[:k]
+
+
 def surface_volume(verts, tris, lib=None):
     """Enclosed volume, bit-equal to geometry.surfaces.surface_volume; None as above."""
     args = _tri_args(verts, tris)
@@ -267,6 +284,9 @@ def self_test(lib) -> None:
     assert np.all(np.einsum("ij,kj->ik", n, cube)[np.arange(12)[:, None], tris] + d[:, None] == 0), \
         "triangle_planes self-test: offsets"
     assert triangle_planes(cube, tris + 8, lib) is None, "triangle_planes self-test: bad index accepted"
+    h1, h2 = manifold_edge_pairs(tris, 8, lib)  # a closed surface: every edge twice, opposite
+    assert len(h1) == 18 and np.all(tris.ravel()[h1] == tris[h2 // 3, (h2 % 3 + 1) % 3]), \
+        "manifold_edge_pairs self-test"
 
 
 def label() -> str:

@@ -21,7 +21,7 @@
 #define TC_API __attribute__((visibility("default")))
 #endif
 
-#define TC_ABI 2
+#define TC_ABI 3
 #define TC_ENOMEM (-1)
 #define TC_EINPUT (-2)
 
@@ -308,4 +308,58 @@ TC_API int32_t tc_surface_volume(int64_t nv, const double *verts, int64_t nt, co
     }
     *volume = tc_pairwise_sum(scratch, nt) / 6.0; /* what ndarray.sum does */
     return 0;
+}
+
+/* Manifold edges of a triangle mesh: pairs (h1, h2) of half-edges h = 3*tri + corner
+ * whose undirected edge is used exactly twice, in opposite directions. The same pairs in
+ * the same order as the numpy reference (a stable sort of the half-edges by
+ * min(v) * nv + max(v)): here a counting sort by the smaller vertex, then a stable
+ * insertion sort by the larger one inside each (small) bucket. scratch: 3 nt + 2 (nv + 1)
+ * int64. Returns the number of pairs written to h1, h2 (each 3 nt / 2 long at most). */
+static inline int64_t tc_he_end(const int64_t *tris, int64_t h) { return tris[h - h % 3 + (h % 3 + 1) % 3]; }
+
+TC_API int64_t tc_manifold_edge_pairs(int64_t nv, int64_t nt, const int64_t *tris, int64_t *scratch,
+                                      int64_t *h1, int64_t *h2) {
+    if (!tc_check_tris(nv, nt, tris)) return TC_EINPUT;
+    int64_t nh = 3 * nt;
+    int64_t *sorted = scratch, *begin = scratch + nh, *fill = scratch + nh + nv + 1;
+    for (int64_t v = 0; v <= nv; v++) begin[v] = 0;
+    for (int64_t h = 0; h < nh; h++) {
+        int64_t a = tris[h], b = tc_he_end(tris, h);
+        begin[(a < b ? a : b) + 1]++;
+    }
+    for (int64_t v = 0; v < nv; v++) begin[v + 1] += begin[v];
+    for (int64_t v = 0; v <= nv; v++) fill[v] = begin[v];
+    for (int64_t h = 0; h < nh; h++) { /* in h order: stable */
+        int64_t a = tris[h], b = tc_he_end(tris, h);
+        int64_t lo = a < b ? a : b, hi = a < b ? b : a;
+        int64_t pos = fill[lo]++;
+        while (pos > begin[lo]) { /* insertion by hi inside bucket lo */
+            int64_t q = sorted[pos - 1];
+            int64_t qa = tris[q], qb = tc_he_end(tris, q);
+            if ((qa < qb ? qb : qa) <= hi) break;
+            sorted[pos] = q;
+            pos--;
+        }
+        sorted[pos] = h;
+    }
+    int64_t n_pairs = 0;
+    for (int64_t i = 0; i < nh;) {
+        int64_t h = sorted[i];
+        int64_t a = tris[h], b = tc_he_end(tris, h);
+        int64_t j = i + 1;
+        while (j < nh) {
+            int64_t q = sorted[j];
+            int64_t qa = tris[q], qb = tc_he_end(tris, q);
+            if (!((qa == a && qb == b) || (qa == b && qb == a))) break;
+            j++;
+        }
+        if (j - i == 2 && a == tc_he_end(tris, sorted[i + 1])) { /* opposite directions */
+            h1[n_pairs] = h;
+            h2[n_pairs] = sorted[i + 1];
+            n_pairs++;
+        }
+        i = j;
+    }
+    return n_pairs;
 }
