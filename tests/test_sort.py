@@ -17,6 +17,8 @@ from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.sample_scenes.gen_grid import voxel_mesh_and_boxes
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_oring_seam, make_pinwheel_bars, pinwheel_view
 
+pytestmark = pytest.mark.usefixtures("kernel")  # every test once per kernel path (native, numpy)
+
 
 # ---- hand-made test meshes with known convexifications ---------------------------
 def notched_block():

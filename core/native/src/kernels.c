@@ -145,7 +145,8 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     if (n == 0) return 0;
     (void)src; (void)dst; /* the half-edges carry the same adjacency */
     int32_t *indeg = (int32_t *)malloc(sizeof(int32_t) * (size_t)n);
-    if (!indeg) return TC_ENOMEM;
+    uint8_t *out = (uint8_t *)malloc((size_t)ptr[n] + 1); /* per half-edge: u behind the other */
+    if (!indeg || !out) { free(indeg); free(out); return TC_ENOMEM; }
     const double h0 = h[0], h1 = h[1], h2 = h[2], h3 = h[3];
     /* orientation: one streaming pass over the planes */
     for (int32_t i = 0; i < m; i++) {
@@ -153,15 +154,17 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
         double d = p[0] * h0 + p[1] * h1 + p[2] * h2 + p[3] * h3;
         sgn[i] = (int8_t)((d > 0) - (d < 0));
     }
-    /* in-degrees node by node (sequential writes, no scattered increments), and the
-     * sources as the first level of the queue */
+    /* in-degrees node by node (sequential writes, no scattered increments), the sources
+     * as the first level of the queue, and each half-edge's direction in CSR order, so
+     * that the queue below reads it next to the half-edge instead of at its interface */
     int32_t tail = 0;
     for (int32_t u = 0; u < n; u++) {
         int32_t c = 0;
         for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
             int32_t code = he[2 * k + 1];
-            int8_t s = sgn[code >> 1];
-            c += ((code & 1) ? s : -s) > 0; /* the neighbour is behind u */
+            int8_t s = (code & 1) ? (int8_t)-sgn[code >> 1] : sgn[code >> 1];
+            c += s < 0; /* the neighbour is behind u */
+            out[k] = s > 0;
         }
         indeg[u] = c;
         if (c == 0) seq[tail++] = u;
@@ -174,13 +177,11 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
         levels++;
         for (; head < level_end; head++) {
             int32_t u = seq[head];
-            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
-                int32_t v = he[2 * k], code = he[2 * k + 1];
-                int8_t s = sgn[code >> 1];
-                if (((code & 1) ? -s : s) > 0 && --indeg[v] == 0) seq[tail++] = v;
-            }
+            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++)
+                if (out[k] && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
         }
     }
+    free(out);
     int32_t left = n - tail;
     if (left == 0) { *n_levels = levels; free(indeg); return 0; }
     /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and every
