@@ -115,12 +115,13 @@ def _timed(f):
 
 
 def kernel_bytes(graph) -> int:
-    """Bytes tc_sort_view touches for one acyclic view: per interface the plane, src, dst,
-    its sign and one in-degree update; per half-edge (other, code) and a sign read; per
-    emitted edge an in-degree read-modify-write; per node calloc'd in-degree, scan, ptr
-    and the queue written and read."""
+    """Bytes tc_sort_view touches for one acyclic view: per interface the plane read and
+    its sign written; per half-edge (other, code) and the sign read in the in-degree pass,
+    its direction byte written there and read again with (other, code) in the queue; per
+    emitted edge an in-degree read-modify-write; per node ptr twice, the in-degree written,
+    the queue written and read."""
     n, e = graph.n_nodes, graph.n_interfaces
-    return e * (32 + 8 + 1 + 8) + 2 * e * (8 + 1) + e * 8 + n * (4 + 4 + 8 + 8)
+    return e * (32 + 1) + 2 * e * (8 + 1 + 1 + 1 + 8) + e * 8 + n * (8 + 4 + 8)
 
 
 def _with_kernel(name, f):
