@@ -220,3 +220,19 @@ def test_triangle_primitives_are_bit_equal_to_numpy(monkeypatch):
     assert native.triangle_planes(v, tris + nv) is None and native.manifold_edge_pairs(tris + nv, nv) is None
     with pytest.raises(IndexError):
         triangle_planes(v, tris + nv)
+
+
+@pytest.mark.parametrize("name", ["fire_room", "bucky"])
+def test_both_kernels_on_real_meshes(shared_data, name, monkeypatch):
+    """Real meshes whose convexification is quick (fire_room: 4 cells, bucky: convex)."""
+    from tetra_convexify.core.convexify.cutting import convexify
+    from tetra_convexify.core.mesh.readers import read_mesh
+
+    mesh = read_mesh(shared_data / name / f"{name}.off")
+    g = build_sort_graph(mesh, convexify(mesh, seed=0))
+    for view in views(mesh, seed=1, n=1):
+        for k in ("numpy", "native"):
+            monkeypatch.setenv(native.ENV_KERNEL, k)
+            res = mpvo_order(g, mesh=mesh, **view)
+            chk = check_order(mesh, res.order, groups=res.groups, resolution=32, **view)
+            assert res.kernel == k and chk.pairs > 1000 and chk.violations == 0, (name, k, view, chk.examples)
