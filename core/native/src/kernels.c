@@ -177,6 +177,15 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
         levels++;
         for (; head < level_end; head++) {
             int32_t u = seq[head];
+#if defined(__GNUC__) || defined(__clang__)
+            /* the wavefront jumps across memory: fetch the rows of nodes a few pops ahead */
+            if (head + 16 < tail) __builtin_prefetch(&ptr[seq[head + 16]]);
+            if (head + 8 < tail) {
+                int32_t w = ptr[seq[head + 8]];
+                __builtin_prefetch(&he[2 * w]);
+                __builtin_prefetch(&out[w]);
+            }
+#endif
             for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++)
                 if (out[k] && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
         }
