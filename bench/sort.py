@@ -21,7 +21,7 @@ fast as VTK's approximate one), numpy/native, native/plain (the convexification 
 on one kernel). Mc/s = million tets per second. The last columns put the native kernel
 against memory bandwidth: bytes it touches per view (streams and random accesses,
 counted from the graph's sizes) over a numpy copy's bandwidth measured at the start.
-Default: 10k to 1.3M tets with the hand-made boxes, about 3 minutes on 2 cores.
+Default: 10k to 1.3M tets with the hand-made boxes, 2 to 4 minutes on the shared 2 cores.
 """
 from __future__ import annotations
 
