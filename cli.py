@@ -89,6 +89,10 @@ def _convex_args(sub):
 def _convexification(mesh, args):
     from .core.convexify.cutting import convexify
 
+    if getattr(args, "cells", None):  # saved by convexify --save: checked against the mesh
+        from .core.convexify.saved import load_cells
+
+        return load_cells(args.cells, mesh)
     if args.candidates < 1:
         raise UsageError("--candidates must be at least 1")
     if args.max_elongation and args.max_elongation < 1:
@@ -109,6 +113,11 @@ def cmd_convexify(args):
         except ValueError as e:  # e.g. a convex mesh has no imaginary cells to export
             raise UsageError(f"--export {args.export}: {e}") from None
         out["export"] = str(args.export)
+    if args.save:
+        from .core.convexify.saved import save_cells
+
+        save_cells(args.save, mesh, conv)
+        out["save"] = str(args.save)
     return out
 
 
@@ -430,6 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("mesh")
     _convex_args(s)
     s.add_argument("--export", help="write the cells (.obj .ply .stl .glb .gltf)")
+    s.add_argument("--save", help="CELLS.npz: keep the convexification for sort/render --cells")
     s = sub.add_parser("sort", help="back-to-front order for one view; timing as JSON")
     s.add_argument("mesh")
     _view_args(s)
@@ -437,6 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
     _convex_args(s)
     s.add_argument("--out", help="ORDER.npy: tet ids of the input file, back to front")
     s.add_argument("--repeat", type=int, default=1, help="median of N sorts")
+    s.add_argument("--cells", help="CELLS.npz from convexify --save (instead of convexifying again)")
     s = sub.add_parser("render", help="render an image (CPU exact/compositor, or the GPU path)")
     s.add_argument("mesh")
     _view_args(s)
@@ -452,6 +463,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--engine", choices=["cpu", "gpu"], default="cpu")
     s.add_argument("--legend", action="store_true", help="draw a colour legend (scalar bar) into the image")
     _series_args(s, render=True)
+    s.add_argument("--cells", help="CELLS.npz from convexify --save (instead of convexifying again)")
     _convex_args(s)
     s = sub.add_parser("batch", help="tools/batch.py in Blender: convexify a folder, export, turntable frames, report")
     s.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of tools/batch.py (--input DIR --output DIR ...)")

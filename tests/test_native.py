@@ -195,3 +195,44 @@ def test_cli_json_says_which_kernel_ran(tmp_path):
     r = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", "info", str(path)], env=env,
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "none.so" in r.stderr
+
+
+def test_triangle_primitives_are_bit_equal_to_numpy(monkeypatch):
+    """Same bits and same order: the convexification takes the same decisions."""
+    from tetra_convexify.core.geometry.surfaces import manifold_edge_pairs, surface_volume
+    from tetra_convexify.core.geometry.triangles import triangle_planes
+
+    rng = np.random.default_rng(7)
+    for t in range(60):
+        nv, nt = int(rng.integers(3, 200)), int(rng.integers(0, 400))
+        v = rng.normal(size=(nv, 3)) * 10 ** rng.uniform(-3, 3) + rng.normal(size=3) * 100
+        tris = rng.integers(0, nv, (nt, 3))
+        if nt and t % 3 == 0:
+            tris[0, 1] = tris[0, 0]  # a zero-area triangle keeps a zero normal
+        got = {}
+        for k in ("numpy", "native"):
+            monkeypatch.setenv(native.ENV_KERNEL, k)
+            got[k] = (*triangle_planes(v, tris), surface_volume(v, tris), *manifold_edge_pairs(tris, nv))
+        for a, b in zip(got["numpy"], got["native"]):
+            assert np.array_equal(a, b), t
+    # an index out of range: the reference's IndexError, not a crash in C
+    monkeypatch.setenv(native.ENV_KERNEL, "native")
+    assert native.triangle_planes(v, tris + nv) is None and native.manifold_edge_pairs(tris + nv, nv) is None
+    with pytest.raises(IndexError):
+        triangle_planes(v, tris + nv)
+
+
+@pytest.mark.parametrize("name", ["fire_room", "bucky"])
+def test_both_kernels_on_real_meshes(shared_data, name, monkeypatch):
+    """Real meshes whose convexification is quick (fire_room: 4 cells, bucky: convex)."""
+    from tetra_convexify.core.convexify.cutting import convexify
+    from tetra_convexify.core.mesh.readers import read_mesh
+
+    mesh = read_mesh(shared_data / name / f"{name}.off")
+    g = build_sort_graph(mesh, convexify(mesh, seed=0))
+    for view in views(mesh, seed=1, n=1):
+        for k in ("numpy", "native"):
+            monkeypatch.setenv(native.ENV_KERNEL, k)
+            res = mpvo_order(g, mesh=mesh, **view)
+            chk = check_order(mesh, res.order, groups=res.groups, resolution=32, **view)
+            assert res.kernel == k and chk.pairs > 1000 and chk.violations == 0, (name, k, view, chk.examples)

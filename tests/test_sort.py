@@ -18,6 +18,8 @@ from tetra_convexify.sample_scenes.generators import make_cube_grid, make_oring_
 
 from helpers import assert_respects_edges, notched_block, oring_with_hole_cell, random_views
 
+pytestmark = pytest.mark.usefixtures("kernel")  # every test once per kernel path (native, numpy)
+
 
 # ---- graph ------------------------------------------------------------------------
 def test_tet_tet_interfaces_are_the_shared_faces_with_planes_from_src_to_dst():

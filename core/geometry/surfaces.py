@@ -9,6 +9,7 @@ from typing import NamedTuple
 
 import numpy as np
 from .tolerance import COPLANAR_COS, sliver_altitude
+from .. import native
 from .triangles import sliver_mask, triangle_planes
 from ..graph import connected_components
 
@@ -61,7 +62,12 @@ def undirected_edge_groups(start: np.ndarray, end: np.ndarray, n_verts: int):
 
 def manifold_edge_pairs(tris: np.ndarray, n_verts: int):
     """Pairs of half-edges (h1, h2) forming manifold edges: the undirected edge is used by
-    exactly two half-edges running in opposite directions. Half-edge h = 3*tri + corner."""
+    exactly two half-edges running in opposite directions. Half-edge h = 3*tri + corner.
+    core/native gives the same pairs in the same order when it runs."""
+    if native.kernel() == "native":
+        out = native.manifold_edge_pairs(tris, n_verts)
+        if out is not None:
+            return out
     start, end, _, _ = edge_keys(tris)
     order, new, grp, cnt = undirected_edge_groups(start, end, n_verts)
     first = np.flatnonzero(new)
@@ -152,7 +158,12 @@ def split_nonmanifold_vertices(verts: np.ndarray, tris: np.ndarray):
 
 def surface_volume(verts: np.ndarray, tris: np.ndarray) -> float:
     """Volume enclosed by an outward-oriented closed triangle mesh (divergence theorem),
-    taken about the first vertex to avoid cancellation far from the origin."""
+    taken about the first vertex to avoid cancellation far from the origin (core/native
+    computes the same bits when it runs; this numpy code is the reference)."""
+    if native.kernel() == "native":
+        v = native.surface_volume(verts, tris)
+        if v is not None:
+            return v
     if len(tris) == 0:
         return 0.0
     p = verts[tris] - verts[tris[0, 0]]

@@ -8,6 +8,8 @@ normal n of that vector and the offset d with n.x + d = 0, taken through the cen
 from __future__ import annotations
 import numpy as np
 
+from .. import native
+
 
 def triangle_normals(verts: np.ndarray, tris: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
     """(t, 3) unnormalised normals (v1 - v0) x (v2 - v0), twice the area vectors.
@@ -23,7 +25,12 @@ def triangle_normals(verts: np.ndarray, tris: np.ndarray, origin: np.ndarray | N
 def triangle_planes(verts: np.ndarray, tris: np.ndarray):
     """(n (t, 3) unit normals, d (t,) offsets with n.x + d = 0, area (t,)) of each triangle.
 
-    A zero-area triangle gets a zero normal and offset 0."""
+    A zero-area triangle gets a zero normal and offset 0. core/native computes the same bits
+    when it runs; this numpy code is the reference."""
+    if native.kernel() == "native":
+        out = native.triangle_planes(verts, tris)
+        if out is not None:
+            return out
     p = verts[tris]
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     area2 = np.linalg.norm(n, axis=1)

@@ -10,6 +10,7 @@
  *
  * Every function returns >= 0 on success, a negative TC_E* code on failure.
  */
+#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,7 +21,7 @@
 #define TC_API __attribute__((visibility("default")))
 #endif
 
-#define TC_ABI 1
+#define TC_ABI 3
 #define TC_ENOMEM (-1)
 #define TC_EINPUT (-2)
 
@@ -142,36 +143,54 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     if (n < 0 || m < 0) return TC_EINPUT;
     *n_groups = 0; *n_levels = 0;
     if (n == 0) return 0;
-    int32_t *indeg = (int32_t *)calloc((size_t)n, sizeof(int32_t));
-    if (!indeg) return TC_ENOMEM;
+    (void)src; (void)dst; /* the half-edges carry the same adjacency */
+    int32_t *indeg = (int32_t *)malloc(sizeof(int32_t) * (size_t)n);
+    uint8_t *out = (uint8_t *)malloc((size_t)ptr[n] + 1); /* per half-edge: u behind the other */
+    if (!indeg || !out) { free(indeg); free(out); return TC_ENOMEM; }
     const double h0 = h[0], h1 = h[1], h2 = h[2], h3 = h[3];
-    /* orientation and in-degrees in one pass over the interfaces */
+    /* orientation: one streaming pass over the planes */
     for (int32_t i = 0; i < m; i++) {
         const double *p = plane + 4 * (size_t)i;
         double d = p[0] * h0 + p[1] * h1 + p[2] * h2 + p[3] * h3;
-        int8_t s = (int8_t)((d > 0) - (d < 0));
-        sgn[i] = s;
-        if (s > 0) indeg[dst[i]]++;
-        else if (s < 0) indeg[src[i]]++;
+        sgn[i] = (int8_t)((d > 0) - (d < 0));
+    }
+    /* in-degrees node by node (sequential writes, no scattered increments), the sources
+     * as the first level of the queue, and each half-edge's direction in CSR order, so
+     * that the queue below reads it next to the half-edge instead of at its interface */
+    int32_t tail = 0;
+    for (int32_t u = 0; u < n; u++) {
+        int32_t c = 0;
+        for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
+            int32_t code = he[2 * k + 1];
+            int8_t s = (code & 1) ? (int8_t)-sgn[code >> 1] : sgn[code >> 1];
+            c += s < 0; /* the neighbour is behind u */
+            out[k] = s > 0;
+        }
+        indeg[u] = c;
+        if (c == 0) seq[tail++] = u;
     }
     /* Kahn with a FIFO queue: the queue is the order, and it is a concatenation of the
      * levels (a node enters when its last predecessor, of the current level, leaves) */
-    int32_t tail = 0;
-    for (int32_t u = 0; u < n; u++)
-        if (indeg[u] == 0) seq[tail++] = u;
     int32_t head = 0, levels = 0;
     while (head < tail) {
         int32_t level_end = tail;
         levels++;
         for (; head < level_end; head++) {
             int32_t u = seq[head];
-            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
-                int32_t v = he[2 * k], code = he[2 * k + 1];
-                int8_t s = sgn[code >> 1];
-                if (((code & 1) ? -s : s) > 0 && --indeg[v] == 0) seq[tail++] = v;
+#if defined(__GNUC__) || defined(__clang__)
+            /* the wavefront jumps across memory: fetch the rows of nodes a few pops ahead */
+            if (head + 16 < tail) __builtin_prefetch(&ptr[seq[head + 16]]);
+            if (head + 8 < tail) {
+                int32_t w = ptr[seq[head + 8]];
+                __builtin_prefetch(&he[2 * w]);
+                __builtin_prefetch(&out[w]);
             }
+#endif
+            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++)
+                if (out[k] && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
         }
     }
+    free(out);
     int32_t left = n - tail;
     if (left == 0) { *n_levels = levels; free(indeg); return 0; }
     /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and every
@@ -220,4 +239,137 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     free(buf);
     free(indeg);
     return left;
+}
+
+/* ---------------------------------------------------------------- triangle primitives
+ * The same arithmetic as the numpy references (core/geometry): products and sums in the
+ * same order, no fused multiply-add (-ffp-contract=off), numpy's pairwise summation and
+ * the order in which numpy 1.26's einsum adds a 3-term dot product (two SIMD lanes:
+ * (x0 + x2) + x1), so results agree to the bit on this numpy and the convexification
+ * takes the same decisions; elsewhere they differ by an ulp at most per term. */
+
+static int tc_check_tris(int64_t nv, int64_t nt, const int64_t *tris) {
+    for (int64_t i = 0; i < 3 * nt; i++)
+        if (tris[i] < 0 || tris[i] >= nv) return 0;
+    return 1;
+}
+
+/* numpy's pairwise_sum for doubles (loops_utils.h), stride 1 */
+static double tc_pairwise_sum(const double *a, int64_t n) {
+    if (n < 8) {
+        double res = 0.;
+        for (int64_t i = 0; i < n; i++) res += a[i];
+        return res;
+    }
+    if (n <= 128) {
+        double r[8], res;
+        int64_t i;
+        for (int j = 0; j < 8; j++) r[j] = a[j];
+        for (i = 8; i < n - (n % 8); i += 8)
+            for (int j = 0; j < 8; j++) r[j] += a[i + j];
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (; i < n; i++) res += a[i];
+        return res;
+    }
+    int64_t n2 = n / 2;
+    n2 -= n2 % 8;
+    return tc_pairwise_sum(a, n2) + tc_pairwise_sum(a + n2, n - n2);
+}
+
+/* Unit normal (nt, 3), offset d (nt) with n.x + d = 0 through the vertex mean, and area
+ * (nt) of each triangle; zero-area triangles keep their zero normal. */
+TC_API int32_t tc_triangle_planes(int64_t nv, const double *verts, int64_t nt, const int64_t *tris,
+                                  double *normal, double *offset, double *area) {
+    if (!tc_check_tris(nv, nt, tris)) return TC_EINPUT;
+    for (int64_t t = 0; t < nt; t++) {
+        const double *p0 = verts + 3 * tris[3 * t], *p1 = verts + 3 * tris[3 * t + 1], *p2 = verts + 3 * tris[3 * t + 2];
+        double a0 = p1[0] - p0[0], a1 = p1[1] - p0[1], a2 = p1[2] - p0[2];
+        double b0 = p2[0] - p0[0], b1 = p2[1] - p0[1], b2 = p2[2] - p0[2];
+        double c0 = a1 * b2 - a2 * b1, c1 = a2 * b0 - a0 * b2, c2 = a0 * b1 - a1 * b0;
+        double s = c0 * c0;
+        s += c1 * c1;
+        s += c2 * c2;
+        double len = sqrt(s), div = len > 0 ? len : 1.0;
+        c0 /= div; c1 /= div; c2 /= div;
+        double m0 = ((p0[0] + p1[0]) + p2[0]) / 3.0, m1 = ((p0[1] + p1[1]) + p2[1]) / 3.0;
+        double m2 = ((p0[2] + p1[2]) + p2[2]) / 3.0;
+        double d = (c0 * m0 + c2 * m2) + c1 * m1; /* einsum's order: 2 SIMD lanes */
+        normal[3 * t] = c0; normal[3 * t + 1] = c1; normal[3 * t + 2] = c2;
+        offset[t] = -d;
+        area[t] = 0.5 * len;
+    }
+    return 0;
+}
+
+/* Volume enclosed by a closed triangle surface, about its first vertex; scratch (nt). */
+TC_API int32_t tc_surface_volume(int64_t nv, const double *verts, int64_t nt, const int64_t *tris,
+                                 double *scratch, double *volume) {
+    if (!tc_check_tris(nv, nt, tris)) return TC_EINPUT;
+    if (nt == 0) { *volume = 0.0; return 0; }
+    const double *o = verts + 3 * tris[0];
+    for (int64_t t = 0; t < nt; t++) {
+        const double *q0 = verts + 3 * tris[3 * t], *q1 = verts + 3 * tris[3 * t + 1], *q2 = verts + 3 * tris[3 * t + 2];
+        double a0 = q0[0] - o[0], a1 = q0[1] - o[1], a2 = q0[2] - o[2];
+        double b0 = q1[0] - o[0], b1 = q1[1] - o[1], b2 = q1[2] - o[2];
+        double e0 = q2[0] - o[0], e1 = q2[1] - o[1], e2 = q2[2] - o[2];
+        double c0 = a1 * b2 - a2 * b1, c1 = a2 * b0 - a0 * b2, c2 = a0 * b1 - a1 * b0;
+        double s = (c0 * e0 + c2 * e2) + c1 * e1;
+        scratch[t] = s;
+    }
+    *volume = tc_pairwise_sum(scratch, nt) / 6.0; /* what ndarray.sum does */
+    return 0;
+}
+
+/* Manifold edges of a triangle mesh: pairs (h1, h2) of half-edges h = 3*tri + corner
+ * whose undirected edge is used exactly twice, in opposite directions. The same pairs in
+ * the same order as the numpy reference (a stable sort of the half-edges by
+ * min(v) * nv + max(v)): here a counting sort by the smaller vertex, then a stable
+ * insertion sort by the larger one inside each (small) bucket. scratch: 3 nt + 2 (nv + 1)
+ * int64. Returns the number of pairs written to h1, h2 (each 3 nt / 2 long at most). */
+static inline int64_t tc_he_end(const int64_t *tris, int64_t h) { return tris[h - h % 3 + (h % 3 + 1) % 3]; }
+
+TC_API int64_t tc_manifold_edge_pairs(int64_t nv, int64_t nt, const int64_t *tris, int64_t *scratch,
+                                      int64_t *h1, int64_t *h2) {
+    if (!tc_check_tris(nv, nt, tris)) return TC_EINPUT;
+    int64_t nh = 3 * nt;
+    int64_t *sorted = scratch, *begin = scratch + nh, *fill = scratch + nh + nv + 1;
+    for (int64_t v = 0; v <= nv; v++) begin[v] = 0;
+    for (int64_t h = 0; h < nh; h++) {
+        int64_t a = tris[h], b = tc_he_end(tris, h);
+        begin[(a < b ? a : b) + 1]++;
+    }
+    for (int64_t v = 0; v < nv; v++) begin[v + 1] += begin[v];
+    for (int64_t v = 0; v <= nv; v++) fill[v] = begin[v];
+    for (int64_t h = 0; h < nh; h++) { /* in h order: stable */
+        int64_t a = tris[h], b = tc_he_end(tris, h);
+        int64_t lo = a < b ? a : b, hi = a < b ? b : a;
+        int64_t pos = fill[lo]++;
+        while (pos > begin[lo]) { /* insertion by hi inside bucket lo */
+            int64_t q = sorted[pos - 1];
+            int64_t qa = tris[q], qb = tc_he_end(tris, q);
+            if ((qa < qb ? qb : qa) <= hi) break;
+            sorted[pos] = q;
+            pos--;
+        }
+        sorted[pos] = h;
+    }
+    int64_t n_pairs = 0;
+    for (int64_t i = 0; i < nh;) {
+        int64_t h = sorted[i];
+        int64_t a = tris[h], b = tc_he_end(tris, h);
+        int64_t j = i + 1;
+        while (j < nh) {
+            int64_t q = sorted[j];
+            int64_t qa = tris[q], qb = tc_he_end(tris, q);
+            if (!((qa == a && qb == b) || (qa == b && qb == a))) break;
+            j++;
+        }
+        if (j - i == 2 && a == tc_he_end(tris, sorted[i + 1])) { /* opposite directions */
+            h1[n_pairs] = h;
+            h2[n_pairs] = sorted[i + 1];
+            n_pairs++;
+        }
+        i = j;
+    }
+    return n_pairs;
 }
