@@ -209,6 +209,7 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--eyes", type=int, default=0, help="random perspective eyes besides the 26 directions")
     ap.add_argument("--no-cube", action="store_true", help="leave out the 26 cube directions")
+    ap.add_argument("--cube-views", type=int, default=26, help="only the first N of the 26 directions")
     ap.add_argument("--top", type=int, default=5)
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args(argv)
@@ -224,7 +225,7 @@ def main(argv=None):
         t = time.perf_counter()
         conv = cached_convexify(label, mesh, a.candidates, a.seed)
         conv_s = time.perf_counter() - t
-        views = [] if a.no_cube else [("dir", d) for d in cube_directions()]
+        views = [] if a.no_cube else [("dir", d) for d in cube_directions()[:a.cube_views]]
         views += [("eye", e) for e in random_eyes(mesh, a.eyes)]
         r = measure(label, mesh, conv, views, a.top)
         r["convexify_or_cache_s"] = round(conv_s, 2)

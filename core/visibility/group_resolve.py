@@ -35,6 +35,7 @@ from ..convexify.result import CUT
 from .sortgraph import IMAGINARY_IMAGINARY, TET_IMAGINARY, SortGraph, face_planes
 
 MAX_ROUNDS = 256     # elimination rounds per view; cells left keep their edges (conservative)
+WINDOW_CAP = 12     # vertices of a ray window; larger ones are replaced by their bounding box
 OVERLAP_RTOL = 1e-9  # polygons closer than this (relative to their size) count as overlapping
 _CHUNK = 1 << 22     # floats per vectorised pair-test chunk
 
@@ -55,59 +56,122 @@ class FaceGeometry:
     scale: float
 
 
-def clip_to_cells(P: np.ndarray, cnt: np.ndarray, cells: np.ndarray, conv, eps: float):
-    """Clip convex planar polygons to convex imaginary cells (Sutherland-Hodgman, one face
-    slot at a time for all polygons at once).
+def _clip_step(P: np.ndarray, cnt: np.ndarray, nrm: np.ndarray, off: np.ndarray):
+    """One Sutherland-Hodgman step: convex polygons P (k, w, dim) padded by repeating their
+    last vertex, counts cnt (k,), clipped to the half-spaces nrm . p + off <= 0 (rows of
+    nrm (k, dim), off (k,); a zero normal keeps everything). Returns (P, cnt)."""
+    k, w = P.shape[:2]
+    slot = np.arange(w)[None, :]
+    valid = slot < cnt[:, None]
+    dist = np.einsum("kwi,ki->kw", P, nrm) + off[:, None]
+    inside = dist <= 0
+    nxt = np.where(slot + 1 < cnt[:, None], slot + 1, 0)
+    dn = np.take_along_axis(dist, nxt, axis=1)
+    Pn = np.take_along_axis(P, nxt[..., None], axis=1)
+    in_n = np.take_along_axis(inside, nxt, axis=1)
+    emit = np.stack([valid & inside, valid & (inside != in_n)], axis=2).reshape(k, 2 * w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.nan_to_num(np.clip(dist / (dist - dn), 0.0, 1.0))
+    vals = np.stack([P, P + t[..., None] * (Pn - P)], axis=2).reshape(k, 2 * w, P.shape[2])
+    pos = np.cumsum(emit, axis=1) - 1
+    cnt = emit.sum(axis=1)
+    out = np.zeros((k, max(int(cnt.max()) if k else 0, 1), P.shape[2]))
+    r, c = np.nonzero(emit)
+    out[r, pos[r, c]] = vals[r, c]
+    last = out[np.arange(k), np.maximum(cnt - 1, 0)]
+    out = np.where((np.arange(out.shape[1])[None, :] >= cnt[:, None])[..., None], last[:, None, :], out)
+    return out, cnt
 
-    P (k, w, 3) vertices padded, cnt (k,) counts, cells (k,): the cell each polygon is
-    clipped to (its faces' planes, pushed out by eps). Returns (P, cnt); a polygon left
-    with fewer than three vertices keeps its input (conservative)."""
-    P0, c0 = P, cnt
+
+def _clip_many(P: np.ndarray, cnt: np.ndarray, n_planes: np.ndarray, plane_of):
+    """Clip each polygon i by its planes j < n_planes[i] (``plane_of(rows, j)`` gives
+    (normals, offsets) of plane j for polygon rows), one plane slot at a time over the
+    polygons that still have one (sorted by plane count, so they are a prefix)."""
+    order = np.argsort(-n_planes, kind="stable")
+    P, cnt, npl = P[order], cnt[order], n_planes[order]
+    for j in range(int(npl.max()) if len(npl) else 0):
+        h = int(np.searchsorted(-npl, -j, side="left"))  # rows with npl > j
+        if h == 0:
+            break
+        Q, c = _clip_step(P[:h], cnt[:h], *plane_of(order[:h], j))
+        w = max(Q.shape[1], int(cnt[h:].max()) if h < len(cnt) else 1)
+        P = _pad(P[:, :w], w) if P.shape[1] < w else P[:, :w]
+        P[:h], cnt[:h] = _pad(Q, w), c
+    back = np.empty_like(order)
+    back[order] = np.arange(len(order))
+    return P[back], cnt[back]
+
+
+def _by_width(cnt: np.ndarray):
+    """Index sets of polygons of similar size (less padding): counts up to 8, 16, 32, ..."""
+    edges = [0, 8, 16, 32, 64, 1 << 62]
+    return [np.flatnonzero((cnt > lo) & (cnt <= hi)) for lo, hi in zip(edges[:-1], edges[1:])]
+
+
+def clip_to_cells(P: np.ndarray, cnt: np.ndarray, cells: np.ndarray, conv, eps: float):
+    """Clip convex planar polygons to convex imaginary cells (every face plane of the cell,
+    pushed out by eps). P (k, w, 3) vertices padded by repeating the last one, cnt (k,),
+    cells (k,). Only planes that cut a polygon are applied (most leave it whole). Returns a
+    list of (index, P, cnt) blocks of similar width; a polygon left with fewer than three
+    vertices keeps its input (conservative)."""
     planes = np.asarray(conv.face_planes, np.float64).reshape(-1, 4)
     off = np.asarray(conv.cell_face_offsets, np.int64)
-    first, nf = off[cells], off[cells + 1] - off[cells]
-    rows = np.arange(len(P))
-    for j in range(int(nf.max()) if len(nf) else 0):  # face slots of the largest cell
-        act = nf > j
-        pl = planes[first + np.minimum(j, nf - 1)]
-        w = P.shape[1]
-        slot = np.arange(w)[None, :]
-        valid = slot < cnt[:, None]
-        dist = np.einsum("kwi,ki->kw", P, pl[:, :3]) + pl[:, 3:4] - eps
-        inside = (dist <= 0) | ~act[:, None]
-        nxt = np.where(slot + 1 < cnt[:, None], slot + 1, 0)
-        dn = np.take_along_axis(dist, nxt, axis=1)
-        Pn = np.take_along_axis(P, nxt[..., None], axis=1)
-        in_n = np.take_along_axis(inside, nxt, axis=1)
-        emit = np.stack([valid & inside, valid & (inside != in_n)], axis=2).reshape(len(P), 2 * w)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.clip(dist / (dist - dn), 0.0, 1.0)
-        X = P + np.nan_to_num(t)[..., None] * (Pn - P)
-        vals = np.stack([P, X], axis=2).reshape(len(P), 2 * w, 3)
-        pos = np.cumsum(emit, axis=1) - 1
-        cnt = emit.sum(axis=1)
-        out = np.zeros((len(P), max(int(cnt.max()) if len(cnt) else 0, 1), 3))
-        r, c = np.nonzero(emit)
-        out[r, pos[r, c]] = vals[r, c]
-        # pad by repeating the last vertex (zero edges)
-        last = np.maximum(cnt - 1, 0)
-        pad = np.arange(out.shape[1])[None, :] >= cnt[:, None]
-        out = np.where(pad[..., None], out[rows, last][:, None, :], out)
-        P = out
-    bad = cnt < 3
-    if bad.any():
-        w = max(P.shape[1], P0.shape[1])
-        P = np.concatenate([P, np.repeat(P[:, -1:], w - P.shape[1], axis=1)], axis=1)
-        Q = np.concatenate([P0, np.repeat(P0[:, -1:], w - P0.shape[1], axis=1)], axis=1)
-        P[bad], cnt = Q[bad], np.where(bad, c0, cnt)
-    return P, cnt
+    nf = off[cells + 1] - off[cells]
+    # (polygon, plane) pairs whose plane has a vertex of the polygon outside it
+    rows = np.repeat(np.arange(len(P)), nf)
+    pid = gather_ranges(off, cells)
+    cut = np.zeros(len(rows), bool)
+    step = 1 << 18
+    for i in range(0, len(rows), step):  # chunks of pairs
+        r, q = rows[i:i + step], pid[i:i + step]
+        d = np.einsum("kwi,ki->kw", P[r], planes[q, :3]) + planes[q, 3:4] - eps
+        cut[i:i + step] = (d > 0).any(axis=1)
+    rows, pid = rows[cut], pid[cut]
+    n_cut = np.bincount(rows, minlength=len(P))
+    rank = np.arange(len(rows)) - np.repeat(np.cumsum(n_cut) - n_cut, n_cut)
+    table = np.zeros((len(P), max(int(n_cut.max()) if len(P) else 0, 1)), np.int64)
+    table[rows, rank] = pid
+    blocks = []
+    for idx in _by_width(cnt):
+        if not len(idx):
+            continue
+        w = int(cnt[idx].max())
+        P0, c0 = P[idx, :w], cnt[idx]
+        pl = lambda r, j: (planes[table[idx[r], j], :3], planes[table[idx[r], j], 3] - eps)
+        Q, c = _clip_many(P0.copy(), c0.copy(), n_cut[idx], pl)
+        bad = c < 3
+        w = max(Q.shape[1], P0.shape[1])
+        Q, P0 = _pad(Q, w), _pad(P0, w)
+        Q[bad], c = P0[bad], np.where(bad, c0, c)
+        blocks.append((idx, Q, c))
+    return blocks
 
 
-def _loops_padded(verts, off, loops, faces):
+def _loops_padded(verts, off, loops, faces, rtol: float = 1e-9):
+    """(k, w, 3) padded vertex loops of ``faces`` without (nearly) collinear or repeated
+    vertices, and their counts (k,)."""
     cnt = off[faces + 1] - off[faces]
-    w = int(cnt.max()) if len(cnt) else 1
-    idx = off[faces][:, None] + np.minimum(np.arange(w)[None, :], cnt[:, None] - 1)
-    return verts[loops[idx]], cnt
+    idx = gather_ranges(off, faces)
+    X = verts[loops[idx]]
+    start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+    local = np.arange(len(idx)) - start
+    n_of = np.repeat(cnt, cnt)
+    prv = start + (local - 1) % n_of
+    nxt = start + (local + 1) % n_of
+    cr = np.linalg.norm(np.cross(X - X[prv], X[nxt] - X), axis=1)
+    ln = np.linalg.norm(X - X[prv], axis=1) * np.linalg.norm(X[nxt] - X, axis=1)
+    keep = cr > rtol * np.maximum(ln, 1e-300)
+    row = np.repeat(np.arange(len(faces)), cnt)
+    few = np.bincount(row[keep], minlength=len(faces)) < 3
+    keep |= few[row]  # degenerate after dropping: keep the loop as it is
+    new = np.bincount(row[keep], minlength=len(faces))
+    w = max(int(new.max()) if len(new) else 1, 1)
+    pos = (np.cumsum(keep) - 1) - np.repeat(np.cumsum(new) - new, cnt)
+    out = np.zeros((len(faces), w, 3))
+    out[row[keep], pos[keep]] = X[keep]
+    last = out[np.arange(len(faces)), np.maximum(new - 1, 0)]
+    out = np.where((np.arange(w)[None, :] >= new[:, None])[..., None], last[:, None, :], out)
+    return out, new
 
 
 def face_geometry(mesh, conv, graph: SortGraph) -> FaceGeometry:
@@ -130,10 +194,11 @@ def face_geometry(mesh, conv, graph: SortGraph) -> FaceGeometry:
     cc = np.asarray(conv.contact_cell, np.int64)
     ti = np.flatnonzero(graph.kind == TET_IMAGINARY)
     if len(ct) and len(ti) == len(ct) and np.array_equal(graph.dst[ti], m + cc):
-        P, cnt = clip_to_cells(mesh.points[bf[ct]].astype(np.float64), np.full(len(ct), 3), cc, conv, eps)
-        polys.append(P), counts.append(cnt), planes.append(face_planes(mesh.points, bf[ct]))
-        if_poly[ti, 1] = np.arange(len(ct))
-    n_done = sum(len(c) for c in counts)
+        blocks = clip_to_cells(mesh.points[bf[ct]].astype(np.float64), np.full(len(ct), 3), cc, conv, eps)
+        pl = face_planes(mesh.points, bf[ct])
+        for idx, P, cnt in blocks:
+            polys.append(P), counts.append(cnt), planes.append(pl[idx])
+            if_poly[ti[idx], 1] = sum(len(c) for c in counts[:-1]) + np.arange(len(idx))
     # cuts: the face of the first cell that lists the second as a CUT part, clipped to it
     ii = np.flatnonzero(graph.kind == IMAGINARY_IMAGINARY)
     cp = np.asarray(conv.cut_pairs, np.int64).reshape(-1, 2)
@@ -151,11 +216,13 @@ def face_geometry(mesh, conv, graph: SortGraph) -> FaceGeometry:
         found = np.flatnonzero((key[i] == q) & unique[i]) if len(key) else np.zeros(0, np.int64)
         if len(found):
             P, cnt = _loops_padded(verts, loop_off, loops, face[i[found]])
-            P, cnt = clip_to_cells(P, cnt, cp[found, 1], conv, eps)
             pl = np.asarray(conv.cut_planes, np.float64).reshape(-1, 4)[found]
-            polys.append(P), counts.append(cnt), planes.append(pl / np.linalg.norm(pl[:, :3], axis=1, keepdims=True))
-            if_poly[ii[found], 0] = if_poly[ii[found], 1] = n_done + np.arange(len(found))
-    xyz = [Pk[np.arange(Pk.shape[1])[None, :] < ck[:, None]] for Pk, ck in zip(polys, counts)]  # 0 to 2 blocks
+            pl = pl / np.linalg.norm(pl[:, :3], axis=1, keepdims=True)
+            for idx, Q, c in clip_to_cells(P, cnt, cp[found[:, None], 1].ravel(), conv, eps):
+                base = sum(len(x) for x in counts)
+                polys.append(Q), counts.append(c), planes.append(pl[idx])
+                if_poly[ii[found[idx]], 0] = if_poly[ii[found[idx]], 1] = base + np.arange(len(idx))
+    xyz = [Pk[np.arange(Pk.shape[1])[None, :] < ck[:, None]] for Pk, ck in zip(polys, counts)]  # a few blocks
     counts = np.concatenate(counts) if counts else np.zeros(0, np.int64)
     poly_ptr = np.zeros(len(counts) + 1, np.int64)
     np.cumsum(counts, out=poly_ptr[1:])
@@ -311,49 +378,49 @@ def _signed_area(W, cnt):
     return 0.5 * (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1)
 
 
-def clip_windows(A: np.ndarray, ca: np.ndarray, B: np.ndarray, cb: np.ndarray, cap: int = 16):
+def clip_windows(A: np.ndarray, ca: np.ndarray, B: np.ndarray, cb: np.ndarray, cap: int = WINDOW_CAP):
     """Intersections of convex 2-D polygons A (k, wa, 2) and B (k, wb, 2), padded by
     repeating their last vertex (either orientation). Returns (C (k, w, 2), cc (k,), area
     (k,)); a result with more than ``cap`` vertices is replaced by its bounding box (a
-    superset)."""
+    superset). Pairs of similar size are clipped together (less padding)."""
     k = len(A)
-    orient = np.sign(_signed_area(B, cb))
-    P, cnt = A, ca.copy()
-    for j in range(B.shape[1]):
-        e0 = B[:, j]
-        e1 = B[np.arange(k), np.where(j + 1 < cb, j + 1, 0)]
-        nrm = np.stack([-(e1 - e0)[:, 1], (e1 - e0)[:, 0]], axis=1) * orient[:, None]  # points inside
-        act = (j < cb) & (np.abs(nrm).sum(axis=1) > 0)
-        w = P.shape[1]
-        slot = np.arange(w)[None, :]
-        valid = slot < cnt[:, None]
-        dist = -np.einsum("kwi,ki->kw", P - e0[:, None], nrm)  # > 0 outside
-        inside = (dist <= 0) | ~act[:, None]
-        nxt = np.where(slot + 1 < cnt[:, None], slot + 1, 0)
-        dn = np.take_along_axis(dist, nxt, axis=1)
-        Pn = np.take_along_axis(P, nxt[..., None], axis=1)
-        in_n = np.take_along_axis(inside, nxt, axis=1)
-        emit = np.stack([valid & inside, valid & (inside != in_n)], axis=2).reshape(k, 2 * w)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.nan_to_num(np.clip(dist / (dist - dn), 0.0, 1.0))
-        vals = np.stack([P, P + t[..., None] * (Pn - P)], axis=2).reshape(k, 2 * w, 2)
-        pos = np.cumsum(emit, axis=1) - 1
-        cnt = emit.sum(axis=1)
-        out = np.zeros((k, max(int(cnt.max()) if k else 0, 1), 2))
-        r, c = np.nonzero(emit)
-        out[r, pos[r, c]] = vals[r, c]
-        last = out[np.arange(k), np.maximum(cnt - 1, 0)]
-        P = np.where((np.arange(out.shape[1])[None, :] >= cnt[:, None])[..., None], last[:, None, :], out)
-    area = np.abs(_signed_area(P, cnt))
+    parts = [i for i in _by_width(np.maximum(ca, cb)) if len(i)]
+    if len(parts) > 1:
+        res = [_clip_windows(A[i, :int(ca[i].max())], ca[i], B[i, :int(cb[i].max())], cb[i], cap) for i in parts]
+        w = max(r[0].shape[1] for r in res)
+        C = np.zeros((k, w, 2))
+        cc, area = np.zeros(k, np.int64), np.zeros(k)
+        for i, (Ci, ci, ai) in zip(parts, res):  # a few size classes
+            C[i], cc[i], area[i] = _pad(Ci, w), ci, ai
+        return C, cc, area
+    return _clip_windows(A, ca, B, cb, cap)
+
+
+def _box_windows(P: np.ndarray, cnt: np.ndarray, cap: int):
+    """Windows with more than ``cap`` vertices replaced by their bounding boxes."""
     big = cnt > cap
-    if big.any():  # keep windows small: a bounding box instead (more rays, conservative)
+    if big.any():
         lo, hi = P[big].min(axis=1), P[big].max(axis=1)
         box = np.stack([lo, np.stack([hi[:, 0], lo[:, 1]], 1), hi, np.stack([lo[:, 0], hi[:, 1]], 1)], axis=1)
-        P = P[:, :cap]
+        P = _pad(P, cap)[:, :cap].copy()
         P[big, :4], P[big, 4:] = box, hi[:, None, :]
         cnt = np.where(big, 4, cnt)
-    if P.shape[1] > cap:
-        P = P[:, :cap]
+    return P[:, :max(int(cnt.max()) if len(cnt) else 1, 1)], cnt
+
+
+def _clip_windows(A, ca, B, cb, cap):
+    k = len(A)
+    orient = np.sign(_signed_area(B, cb))
+
+    def edge(rows, j):  # B's edge j as a half-plane, normal pointing out of B
+        e0 = B[rows, j]
+        e1 = B[rows, np.where(j + 1 < cb[rows], j + 1, 0)]
+        nrm = -np.stack([-(e1 - e0)[:, 1], (e1 - e0)[:, 0]], axis=1) * orient[rows, None]
+        return nrm, -np.einsum("ki,ki->k", nrm, e0)
+
+    P, cnt = _clip_many(A.copy(), ca.copy(), np.where(orient != 0, cb, 0), edge)
+    area = np.where(orient != 0, np.abs(_signed_area(P, cnt)), 0.0)  # B without area: empty
+    P, cnt = _box_windows(P, cnt, cap)  # keep windows small (more rays: conservative)
     return P, cnt, area
 
 
@@ -364,7 +431,7 @@ def _pad(W, w):
 
 
 def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo: FaceGeometry, project,
-                           max_rounds: int = MAX_ROUNDS):
+                           max_rounds: int = MAX_ROUNDS, trace: list | None = None):
     """Eliminate the ``imaginary`` (n,) bool nodes from the edges src -> dst (behind -> in
     front) keeping, per edge, its window: the rays (2-D, ``project``) along which its two
     cells follow each other. Initially the projection of the interface polygon (ps / pd,
@@ -388,6 +455,7 @@ def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo:
         box = np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
         W = _pad(W, 4)
         W[pid < 0] = _pad(box[None], W.shape[1])[0]
+    W, Wc = _box_windows(W, Wc, WINDOW_CAP)
     span = float(np.ptp(W.reshape(-1, 2), axis=0).max()) if len(W) else 1.0
     min_area = (1e-9 * span) ** 2
     alive = imaginary.copy()
@@ -412,10 +480,18 @@ def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo:
         a, c = e_in[i], e_out[j]
         keep = src[a] != dst[c]
         a, c = a[keep], c[keep]
+        lo_in, hi_in = W[e_in].min(axis=1), W[e_in].max(axis=1)  # window boxes: a cheap first test
+        lo_out, hi_out = W[e_out].min(axis=1), W[e_out].max(axis=1)
+        ia, ic = i[keep], j[keep]
+        meet = np.all((lo_in[ia] <= hi_out[ic]) & (lo_out[ic] <= hi_in[ia]), axis=1)
+        a, c = a[meet], c[meet]
         new_s, new_d = src[a], dst[c]
         NW, nc, area = clip_windows(W[a], Wc[a], W[c], Wc[c])
         ok = area > min_area
         new_s, new_d, NW, nc = new_s[ok], new_d[ok], NW[ok], nc[ok]
+        if trace is not None:
+            trace.append(dict(cells=int(sel.sum()), pairs=len(a), kept=int(ok.sum()), edges=len(src),
+                              width=int(W.shape[1])))
         rest = ~(sel[src] | sel[dst])
         fin = ~(alive[new_s] & ~sel[new_s]) & ~(alive[new_d] & ~sel[new_d])  # both ends real now
         real_s, real_d = np.r_[real_s, new_s[fin]], np.r_[real_d, new_d[fin]]
