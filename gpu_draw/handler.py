@@ -42,7 +42,38 @@ def navigation_subset(order, limit: int):
     return np.asarray(order)[::stride]
 
 
-def draw_entry(entry, view, proj, perspective, model, depth_test="LESS_EQUAL", on_moving=None):
+def window_depth_to_distance(depth: np.ndarray, proj: np.ndarray) -> np.ndarray:
+    """View-axis distance of framebuffer depths in [0, 1] (OpenGL window depth of the
+    projection ``proj``); the cleared far value 1 (nothing drawn) becomes inf."""
+    d = np.asarray(depth, dtype=np.float64)
+    z = 2.0 * d - 1.0
+    P = np.asarray(proj, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if abs(P[3, 3]) < 1e-12:  # perspective: z_ndc = -P22 + P23 / D
+            dist = P[2, 3] / (z + P[2, 2])
+        else:  # orthographic: z_ndc = -P22 D + P23
+            dist = (P[2, 3] - z) / P[2, 2]
+    return np.where(d >= 1.0, np.inf, dist)
+
+
+def framebuffer_clip(proj) -> np.ndarray | None:
+    """View-axis distance of what the bound framebuffer's depth holds (the scene's opaque
+    geometry in the viewport), rows bottom first, or None when it cannot be read."""
+    try:
+        import gpu
+
+        x, y, w, h = gpu.state.viewport_get()
+        fb = gpu.state.active_framebuffer_get()
+        W, H = int(x + w), int(y + h)
+        buf = fb.read_depth(0, 0, W, H)
+        buf.dimensions = W * H  # a flat view: see offscreen.read_offscreen
+        depth = np.array(buf, dtype=np.float32).reshape(H, W)
+    except Exception:
+        return None
+    return window_depth_to_distance(depth, proj)
+
+
+def draw_entry(entry, view, proj, perspective, model, depth_test="LESS_EQUAL", on_moving=None, clip=None):
     """Sort if needed and draw one registered volume (raises on error). While the eye moves
     (it changed since the previous frame) at most ``source.max_tets_navigating`` tets are
     drawn and ``on_moving()`` is called so that the caller can ask for a full redraw later."""
@@ -74,8 +105,12 @@ def draw_entry(entry, view, proj, perspective, model, depth_test="LESS_EQUAL", o
         order, spans = subset, None  # a preview: cyclic groups are exact again at rest
         if on_moving is not None:
             on_moving()
-    r.draw(view, proj, order, spans, model_matrix=model,
-           light=src.light, eye_or_direction=None, depth_test=depth_test)
+    r.set_depth_clip(clip)  # segments end at the opaque geometry already drawn
+    try:
+        r.draw(view, proj, order, spans, model_matrix=model,
+               light=src.light, eye_or_direction=None, depth_test=depth_test)
+    finally:
+        r.set_depth_clip(None)
 
 
 def report_error(name: str, src, exc: BaseException) -> None:
@@ -86,7 +121,8 @@ def report_error(name: str, src, exc: BaseException) -> None:
     traceback.print_exception(type(exc), exc, exc.__traceback__, limit=4)
 
 
-def draw_sources(view, proj, perspective: bool, object_matrix, depth_test="LESS_EQUAL", on_moving=None) -> int:
+def draw_sources(view, proj, perspective: bool, object_matrix, depth_test="LESS_EQUAL", on_moving=None,
+                 clip=None) -> int:
     """Draw every enabled registered source into the bound framebuffer; ``object_matrix(name)``
     gives the object's matrix_world, or None when it is missing or hidden. Returns how many
     were drawn. Never raises: a failing source is reported once and disabled."""
@@ -99,7 +135,7 @@ def draw_sources(view, proj, perspective: bool, object_matrix, depth_test="LESS_
             model = object_matrix(name)
             if model is None:
                 continue
-            draw_entry(entry, view, proj, perspective, np.asarray(model, dtype=float), depth_test, on_moving)
+            draw_entry(entry, view, proj, perspective, np.asarray(model, dtype=float), depth_test, on_moving, clip)
             drawn += 1
         except Exception as exc:  # never raise into Blender's draw loop
             report_error(name, src, exc)
@@ -128,7 +164,9 @@ def draw_all():
             return None
         return np.array(obj.matrix_world, dtype=float)
 
-    draw_sources(view, proj, perspective, object_matrix, on_moving=_schedule_full_redraw)
+    if not any(e.source.enabled for _, e in registry.entries()):
+        return
+    draw_sources(view, proj, perspective, object_matrix, on_moving=_schedule_full_redraw, clip=framebuffer_clip(proj))
 
 
 def _redraw_views():
