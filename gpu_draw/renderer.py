@@ -312,8 +312,6 @@ class VolumeRenderer:
         surface's view-axis depth (distance from the camera plane along the view direction,
         Blender's Z pass; ``inf`` where nothing is hit), rows bottom first as the framebuffer
         (pixel (x, y) of the viewport is texel (x, y)). None switches clipping off."""
-        from . import textures as T
-
         self._gpu.pop("clip_tex", None)
         if distance is None:
             self.clip_distance = None

@@ -142,20 +142,12 @@ def render_size(scene) -> tuple[int, int]:
 
 def scene_camera(scene, width: int, height: int):
     """core.camera.Camera of the scene's camera at the current frame."""
-    from ..core.camera import camera_from_blender_params
+    from .render_op import camera_from_blender
 
-    cam = scene.camera
-    if cam is None:
+    if scene.camera is None:
         raise ValueError("the scene has no camera")
-    d = cam.data
-    if d.type not in ("PERSP", "ORTHO"):
-        raise ValueError(f"camera {cam.name!r}: {d.type} cameras are not supported (perspective or orthographic)")
     r = scene.render
-    return camera_from_blender_params(
-        np.array(cam.matrix_world, dtype=np.float64), width, height, ortho=d.type == "ORTHO",
-        lens=d.lens, sensor_width=d.sensor_width, sensor_height=d.sensor_height, sensor_fit=d.sensor_fit,
-        ortho_scale=d.ortho_scale, shift_x=d.shift_x, shift_y=d.shift_y,
-        pixel_aspect=r.pixel_aspect_x / r.pixel_aspect_y)
+    return camera_from_blender(scene.camera, width, height, r.pixel_aspect_x / r.pixel_aspect_y)
 
 
 # ---------------------------------------------------------------------------- render result

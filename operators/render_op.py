@@ -2,7 +2,6 @@
 written as PNG (8-bit sRGB) or EXR (linear float, premultiplied)."""
 from __future__ import annotations
 
-import math
 import os
 
 import bpy
@@ -13,26 +12,18 @@ from .storage import NeedsActiveTetra, active_tetra
 from .safety import reported
 
 
-def camera_from_blender(cam_ob, width: int, height: int):
-    """core.camera.Camera matching a Blender camera object (sensor fit AUTO)."""
-    from ..core.camera import Camera
+def camera_from_blender(cam_ob, width: int, height: int, pixel_aspect: float = 1.0):
+    """core.camera.Camera matching a Blender camera object (sensor fit, lens, shift,
+    orthographic scale)."""
+    from ..core.camera import camera_from_blender_params
 
-    m = np.array(cam_ob.matrix_world, dtype=np.float64)
-    eye = m[:3, 3]
-    forward = -m[:3, 2] / np.linalg.norm(m[:3, 2])
-    up = m[:3, 1] / np.linalg.norm(m[:3, 1])
-    data = cam_ob.data
-    fit = data.sensor_fit
-    horizontal = fit == "HORIZONTAL" or (fit == "AUTO" and width >= height)
-    if data.type == "ORTHO":
-        extent_y = data.ortho_scale * (height / width if horizontal else 1.0)
-        return Camera(eye=eye, target=eye + forward, up=up, width=width, height=height,
-                      orthographic=True, direction=forward, ortho_scale=extent_y)
-    if horizontal:
-        fov_y = 2 * math.atan(math.tan(data.angle_x / 2) * height / width)
-    else:
-        fov_y = data.angle_y
-    return Camera(eye=eye, target=eye + forward, up=up, fov_deg=math.degrees(fov_y), width=width, height=height)
+    d = cam_ob.data
+    if d.type not in ("PERSP", "ORTHO"):
+        raise ValueError(f"camera {cam_ob.name!r}: {d.type} cameras are not supported (perspective or orthographic)")
+    return camera_from_blender_params(
+        np.array(cam_ob.matrix_world, dtype=np.float64), width, height, ortho=d.type == "ORTHO", lens=d.lens,
+        sensor_width=d.sensor_width, sensor_height=d.sensor_height, sensor_fit=d.sensor_fit,
+        ortho_scale=d.ortho_scale, shift_x=d.shift_x, shift_y=d.shift_y, pixel_aspect=pixel_aspect)
 
 
 def world_mesh(mesh, matrix):
@@ -56,7 +47,7 @@ def render_object(ob, camera):
     m = np.array(ob.matrix_world, dtype=np.float64)
     inv = np.linalg.inv(m)
     if camera.orthographic:
-        d = inv[:3, :3] @ np.asarray(camera.direction, float)
+        d = inv[:3, :3] @ np.asarray(camera.forward, float)
         res = object_sort(ob, direction=d / np.linalg.norm(d))
     else:
         res = object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3])
