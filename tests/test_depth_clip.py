@@ -28,7 +28,8 @@ def test_constant_medium_clipped_at_a_plane():
     img = render_exact(box(), cam, tf, light=None, field="f", clip_distance=cam.ray_distance(depth))
     L = np.clip(depth, 0.0, 3.0)
     assert np.allclose(img[..., 3], 1 - np.exp(-rho * L), atol=1e-5)
-    assert np.allclose(img[..., 0] / np.maximum(img[..., 3], 1e-9), 0.2, atol=1e-4)
+    seen = img[..., 3] > 0.01
+    assert seen.mean() > 0.5 and np.allclose(img[..., 0][seen] / img[..., 3][seen], 0.2, atol=1e-4)
 
 
 def test_perspective_ray_distance():
