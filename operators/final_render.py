@@ -298,6 +298,8 @@ def composite_volumes(scene, combined, depth, camera, engine: str = "auto"):
             img = vol + (1.0 - vol[..., 3:4]) * img
         return img
 
+    if engine == "auto" and _state.get("force_cpu"):  # tests: the path of machines without a GPU
+        engine = "cpu"
     if engine in ("auto", "gpu"):
         from ..gpu_draw.context import GPUUnavailable
 

@@ -57,6 +57,7 @@ ob.location = cfg["location"]
 ob.rotation_euler = cfg["rotation"]
 s.show_volume = True
 ob.tetra_legend.show_render = cfg.get("legend", False)
+final._state["force_cpu"] = cfg.get("force_cpu", False)
 
 cd = bpy.data.cameras.new("cam")
 cam = bpy.data.objects.new("cam", cd)
@@ -74,6 +75,9 @@ for frame, keys in cfg.get("keys", {}).items():
     if "density" in keys:
         s.density = keys["density"]
         ob.keyframe_insert('tetra.density')
+    if "range_max" in keys:
+        s.range_max = keys["range_max"]
+        ob.keyframe_insert('tetra.range_max')
 
 if cfg.get("quad"):
     q = cfg["quad"]
@@ -259,12 +263,30 @@ def test_opaque_quad_clips_segments(blender_zip, tmp_path):
 
 
 def test_animation_follows_camera_and_keyframes(blender_zip, tmp_path):
-    keys = {"1": {"cam_location": [1.0, -5.2, 1.8], "density": 1.0},
-            "2": {"cam_location": [2.2, -4.6, 1.2], "density": 4.0}}
+    keys = {"1": {"cam_location": [1.0, -5.2, 1.8], "density": 1.0, "range_max": 1.0},
+            "2": {"cam_location": [2.2, -4.6, 1.2], "density": 4.0, "range_max": 0.7}}
     mesh, cfg, res = run_scene(tmp_path, frames=[1, 2], keys=keys)
     imgs = [read_image(tmp_path / f"frame_{f:04d}.exr") for f in (1, 2)]
     refs = [reference(mesh, cfg, res, frame=f)[0] for f in (1, 2)]
-    assert res["tf"]["1"] != res["tf"]["2"]
+    assert res["tf"]["1"]["range"] == [0.0, 1.0] and res["tf"]["2"]["range"] == pytest.approx([0.0, 0.7])
     for img, ref in zip(imgs, refs):
         assert p99(img, ref) <= P99
     assert p99(imgs[0], refs[1]) > 10 * P99  # the frames differ
+
+
+def test_cpu_path_without_gpu(blender_zip, tmp_path):
+    """The path taken where no GPU context exists (the exact CPU renderer with the clip)."""
+    quad = dict(centre=[0.4, -0.3, 0.6], u=[1.4, 0.0, 0.1], v=[0.0, 0.3, 0.9])
+    mesh, cfg, res = run_scene(tmp_path, quad=quad, force_cpu=True, size=[40, 32])
+    assert res["log"][-1]["engine"] == "cpu"
+    img = read_image(tmp_path / "still.exr")
+    ref, cam, clip = reference(mesh, cfg, res, quad=quad)
+    on = np.isfinite(clip)
+    want = ref.copy()
+    want[..., 3] = ref[..., 3] + (1 - ref[..., 3]) * on
+    pad = np.pad(on, 1, mode="edge")
+    edge = np.zeros_like(on)
+    for dj in (0, 1, 2):
+        for di in (0, 1, 2):
+            edge |= pad[dj:dj + on.shape[0], di:di + on.shape[1]] != on
+    assert p99(img[~edge], want[~edge]) <= 1 / 255
