@@ -374,11 +374,22 @@ def finish_frame(scene) -> dict:
     tmp = tempfile.mkdtemp(prefix="tetra_render_")
     exr = os.path.join(tmp, "result.exr")
     try:
-        save_render_result(scene, exr)
+        try:
+            save_render_result(scene, exr)
+        except RuntimeError:
+            # No Render Result image (possible when Blender renders from the command line
+            # without the render operator): a multilayer EXR the engine wrote has the passes.
+            written = written_file(scene)
+            if written is None or scene.render.image_settings.media_type != "MULTI_LAYER_IMAGE":
+                raise RuntimeError("no Render Result image to read the engine's pixels from; render with "
+                                   "bpy.ops.render.render (e.g. blender -b file.blend --python-expr "
+                                   "\"import bpy; bpy.ops.render.render(animation=True)\") or write multilayer EXR")
+            exr = written
         combined, depth = read_multilayer(exr)
     finally:
         try:
-            os.remove(exr)
+            if os.path.dirname(exr) == tmp:
+                os.remove(exr)
             os.rmdir(tmp)
         except OSError:
             pass
