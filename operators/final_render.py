@@ -355,6 +355,33 @@ def written_file(scene) -> str | None:
     return None if best is None else best[1]
 
 
+def read_passes(scene, redirect=None):
+    """(Combined (H, W, 4), Depth (H, W) or None) of the frame just rendered."""
+    if redirect is not None:  # the engine wrote its passes for us (command-line render)
+        exr = scene.render.frame_path(frame=scene.frame_current)
+        try:
+            return read_multilayer(exr)
+        finally:
+            os.remove(exr)
+    tmp = tempfile.mkdtemp(prefix="tetra_render_")
+    exr = os.path.join(tmp, "result.exr")
+    try:
+        try:
+            save_render_result(scene, exr)
+        except RuntimeError:
+            # No Render Result image and no redirect: a multilayer EXR the engine wrote has the passes.
+            written = written_file(scene)
+            if written is None or scene.render.image_settings.media_type != "MULTI_LAYER_IMAGE":
+                raise RuntimeError("no Render Result image to read the engine's pixels from; render with "
+                                   "bpy.ops.render.render or write multilayer EXR") from None
+            return read_multilayer(written)
+        return read_multilayer(exr)
+    finally:
+        if os.path.exists(exr):
+            os.remove(exr)
+        os.rmdir(tmp)
+
+
 def finish_frame(scene) -> dict:
     """Composite the volumes into this frame's render (see the module docstring); returns
     what was done (for tests and the console)."""
@@ -371,28 +398,8 @@ def finish_frame(scene) -> dict:
         clock.append(time.perf_counter())
         return round(clock[-1] - clock[-2], 4)
 
-    tmp = tempfile.mkdtemp(prefix="tetra_render_")
-    exr = os.path.join(tmp, "result.exr")
-    try:
-        try:
-            save_render_result(scene, exr)
-        except RuntimeError:
-            # No Render Result image (possible when Blender renders from the command line
-            # without the render operator): a multilayer EXR the engine wrote has the passes.
-            written = written_file(scene)
-            if written is None or scene.render.image_settings.media_type != "MULTI_LAYER_IMAGE":
-                raise RuntimeError("no Render Result image to read the engine's pixels from; render with "
-                                   "bpy.ops.render.render (e.g. blender -b file.blend --python-expr "
-                                   "\"import bpy; bpy.ops.render.render(animation=True)\") or write multilayer EXR")
-            exr = written
-        combined, depth = read_multilayer(exr)
-    finally:
-        try:
-            if os.path.dirname(exr) == tmp:
-                os.remove(exr)
-            os.rmdir(tmp)
-        except OSError:
-            pass
+    red = _state.get("redirect")
+    combined, depth = read_passes(scene, red)
     if combined.shape[:2] != (H, W):
         raise ValueError(f"render result is {combined.shape[1]} x {combined.shape[0]}, expected {W} x {H} (border renders are not supported)")
     if depth is None:
@@ -405,6 +412,21 @@ def finish_frame(scene) -> dict:
     img = composite_legend(scene, obs, img)
     t_legend = lap()
     store_result_image(img)
+    if red is not None:  # write where the user's settings say, as the engine would have
+        saved = _output_settings(scene)
+        _apply_output_settings(scene, red["user"])
+        try:
+            path = scene.render.frame_path(frame=scene.frame_current)
+            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+            bpy.data.images[RESULT_IMAGE].save_render(path, scene=scene)
+        finally:
+            _apply_output_settings(scene, saved)
+        t_write = lap()
+        info = {"frame": scene.frame_current, "engine": engine, "volumes": [o.name for o in obs], "file": path,
+                "seconds": clock[-1] - clock[0], "read_s": t_read, "volume_s": t_volume, "legend_s": t_legend,
+                "write_s": t_write, "command_line": True}
+        _state.setdefault("log", []).append(info)
+        return info
     path = written_file(scene)
     if path is not None:
         if scene.render.image_settings.media_type == "VIDEO":
@@ -418,6 +440,58 @@ def finish_frame(scene) -> dict:
             "write_s": t_write}
     _state.setdefault("log", []).append(info)
     return info
+
+
+# ---------------------------------------------------------------------------- command line
+# ``blender -b file.blend -f/-a`` renders without the render operator, which is what makes
+# the "Render Result" image; without it Python cannot read the engine's pixels. Then the
+# engine is made to write its passes as multilayer EXR into a temporary folder, and the
+# composite is written where the user's settings say.
+_OUTPUT_KEYS = ("media_type", "file_format", "color_mode", "color_depth", "exr_codec")
+
+
+def _output_settings(scene) -> dict:
+    r, s = scene.render, scene.render.image_settings
+    d = {k: getattr(s, k) for k in _OUTPUT_KEYS}
+    d.update(filepath=r.filepath, use_file_extension=r.use_file_extension)
+    return d
+
+
+def _apply_output_settings(scene, d: dict) -> None:
+    r, s = scene.render, scene.render.image_settings
+    for k in _OUTPUT_KEYS:  # media type first: it decides which formats exist
+        try:
+            if getattr(s, k) != d[k]:
+                setattr(s, k, d[k])
+        except (TypeError, ValueError):
+            pass
+    r.filepath, r.use_file_extension = d["filepath"], d["use_file_extension"]
+
+
+def _redirect_output(scene) -> None:
+    if any(i.type == "RENDER_RESULT" for i in bpy.data.images):
+        return
+    user = _output_settings(scene)
+    if user["media_type"] == "VIDEO":
+        print("[tetra_convexify] video output cannot include the volume: render images and encode them")
+        return
+    tmp = tempfile.mkdtemp(prefix="tetra_passes_")
+    _state["redirect"] = {"user": user, "tmp": tmp, "scene": scene.name}
+    _apply_output_settings(scene, dict(media_type="MULTI_LAYER_IMAGE", file_format="OPEN_EXR", color_mode="RGBA",
+                                       color_depth="32", exr_codec="ZIP", filepath=os.path.join(tmp, "pass_####"),
+                                       use_file_extension=True))
+
+
+def _end_redirect(scene) -> None:
+    red = _state.pop("redirect", None)
+    if red is None:
+        return
+    try:
+        _apply_output_settings(scene, red["user"])
+    finally:
+        import shutil
+
+        shutil.rmtree(red["tmp"], ignore_errors=True)
 
 
 # ---------------------------------------------------------------------------- handlers
@@ -436,6 +510,7 @@ def _prepare(scene):
             ob["tetra_hidden_for_render"] = 1
             ob.hide_render = True
             restore.append((ob, "hide_render", False))
+    _redirect_output(scene)
 
 
 def _restore(*_args):
@@ -448,6 +523,11 @@ def _restore(*_args):
             pass
     _state["restore"].clear()
     _state["renderers"].clear()
+    if "redirect" in _state:
+        sc = bpy.data.scenes.get(_state["redirect"]["scene"])
+        if sc is not None:
+            _end_redirect(sc)
+        _state.pop("redirect", None)
 
 
 @persistent

@@ -123,6 +123,13 @@ im.file_format = "OPEN_EXR"
 im.color_depth = "32"
 im.color_mode = "RGBA"
 sc.render.filepath = cfg["out"]
+if cfg.get("no_render_result"):
+    # as `blender -b file.blend -f/-a` renders: without the operator's "Render Result" image
+    def _drop_render_result(scene, *_):
+        for i in list(bpy.data.images):
+            if i.type == "RENDER_RESULT":
+                bpy.data.images.remove(i)
+    bpy.app.handlers.render_init.insert(0, _drop_render_result)
 if cfg.get("frames"):
     sc.frame_start, sc.frame_end = cfg["frames"]
     bpy.ops.render.render(animation=True)
@@ -136,7 +143,8 @@ for f in (range(cfg["frames"][0], cfg["frames"][1] + 1) if cfg.get("frames") els
     sc.frame_set(f)
     tfs[f] = tf_ops.object_transfer_function(ob).to_dict()
     cams[f] = [list(r) for r in cam.matrix_world]
-report({"tf": tfs, "cam_matrix": cams, "matrix": [list(r) for r in ob.matrix_world],
+out_settings = [im.media_type, im.file_format, im.color_depth, sc.render.filepath]
+report({"out_settings": out_settings, "tf": tfs, "cam_matrix": cams, "matrix": [list(r) for r in ob.matrix_world],
         "log": final._state.get("log", []), "hidden_after": ob.hide_render,
         "pass_z_after": sc.view_layers[0].use_pass_z})
 '''
@@ -290,3 +298,16 @@ def test_cpu_path_without_gpu(blender_zip, tmp_path):
         for di in (0, 1, 2):
             edge |= pad[dj:dj + on.shape[0], di:di + on.shape[1]] != on
     assert p99(img[~edge], want[~edge]) <= 1 / 255
+
+
+def test_command_line_render_without_render_result(blender_zip, tmp_path):
+    """`blender -b file.blend -f 1 / -a` renders without the Render Result image the render
+    operator makes: the passes are then written as EXR by the engine into a temporary folder,
+    and the composite goes where the user's settings say (here frame_####.exr)."""
+    mesh, cfg, res = run_scene(tmp_path, frames=[1, 2], no_render_result=True)
+    assert all(e.get("command_line") for e in res["log"]) and len(res["log"]) == 2
+    assert res["out_settings"] == ["IMAGE", "OPEN_EXR", "32", cfg["out"]]
+    for f in (1, 2):
+        img = read_image(tmp_path / f"frame_{f:04d}.exr")
+        assert p99(img, reference(mesh, cfg, res, frame=f)[0]) <= P99
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".exr") == ["frame_0001.exr", "frame_0002.exr"]
