@@ -21,7 +21,9 @@ from the handler (a 4 x 4 throw-away scene) and runs the drawing in its ``render
 works in background mode without a display (Mesa llvmpipe through EGL here).
 
 The volume objects' own boundary surfaces are hidden from the render meanwhile (they are
-the volume's outline, not opaque geometry).
+the volume's outline, not opaque geometry). Command-line renders (``-f``/``-a``) have no
+Render Result image; there the engine writes its passes to a temporary multilayer EXR
+instead (see "command line" below).
 """
 from __future__ import annotations
 
