@@ -21,7 +21,9 @@ from the handler (a 4 x 4 throw-away scene) and runs the drawing in its ``render
 works in background mode without a display (Mesa llvmpipe through EGL here).
 
 The volume objects' own boundary surfaces are hidden from the render meanwhile (they are
-the volume's outline, not opaque geometry).
+the volume's outline, not opaque geometry). Command-line renders (``-f``/``-a``) have no
+Render Result image; there the engine writes its passes to a temporary multilayer EXR
+instead (see "command line" below).
 """
 from __future__ import annotations
 
@@ -142,20 +144,12 @@ def render_size(scene) -> tuple[int, int]:
 
 def scene_camera(scene, width: int, height: int):
     """core.camera.Camera of the scene's camera at the current frame."""
-    from ..core.camera import camera_from_blender_params
+    from .render_op import camera_from_blender
 
-    cam = scene.camera
-    if cam is None:
+    if scene.camera is None:
         raise ValueError("the scene has no camera")
-    d = cam.data
-    if d.type not in ("PERSP", "ORTHO"):
-        raise ValueError(f"camera {cam.name!r}: {d.type} cameras are not supported (perspective or orthographic)")
     r = scene.render
-    return camera_from_blender_params(
-        np.array(cam.matrix_world, dtype=np.float64), width, height, ortho=d.type == "ORTHO",
-        lens=d.lens, sensor_width=d.sensor_width, sensor_height=d.sensor_height, sensor_fit=d.sensor_fit,
-        ortho_scale=d.ortho_scale, shift_x=d.shift_x, shift_y=d.shift_y,
-        pixel_aspect=r.pixel_aspect_x / r.pixel_aspect_y)
+    return camera_from_blender(scene.camera, width, height, r.pixel_aspect_x / r.pixel_aspect_y)
 
 
 # ---------------------------------------------------------------------------- render result
@@ -295,6 +289,8 @@ def composite_volumes(scene, combined, depth, camera, engine: str = "auto"):
             img = vol + (1.0 - vol[..., 3:4]) * img
         return img
 
+    if engine == "auto" and _state.get("force_cpu"):  # tests: the path of machines without a GPU
+        engine = "cpu"
     if engine in ("auto", "gpu"):
         from ..gpu_draw.context import GPUUnavailable
 
@@ -350,6 +346,33 @@ def written_file(scene) -> str | None:
     return None if best is None else best[1]
 
 
+def read_passes(scene, redirect=None):
+    """(Combined (H, W, 4), Depth (H, W) or None) of the frame just rendered."""
+    if redirect is not None:  # the engine wrote its passes for us (command-line render)
+        exr = scene.render.frame_path(frame=scene.frame_current)
+        try:
+            return read_multilayer(exr)
+        finally:
+            os.remove(exr)
+    tmp = tempfile.mkdtemp(prefix="tetra_render_")
+    exr = os.path.join(tmp, "result.exr")
+    try:
+        try:
+            save_render_result(scene, exr)
+        except RuntimeError:
+            # No Render Result image and no redirect: a multilayer EXR the engine wrote has the passes.
+            written = written_file(scene)
+            if written is None or scene.render.image_settings.media_type != "MULTI_LAYER_IMAGE":
+                raise RuntimeError("no Render Result image to read the engine's pixels from; render with "
+                                   "bpy.ops.render.render or write multilayer EXR") from None
+            return read_multilayer(written)
+        return read_multilayer(exr)
+    finally:
+        if os.path.exists(exr):
+            os.remove(exr)
+        os.rmdir(tmp)
+
+
 def finish_frame(scene) -> dict:
     """Composite the volumes into this frame's render (see the module docstring); returns
     what was done (for tests and the console)."""
@@ -366,17 +389,8 @@ def finish_frame(scene) -> dict:
         clock.append(time.perf_counter())
         return round(clock[-1] - clock[-2], 4)
 
-    tmp = tempfile.mkdtemp(prefix="tetra_render_")
-    exr = os.path.join(tmp, "result.exr")
-    try:
-        save_render_result(scene, exr)
-        combined, depth = read_multilayer(exr)
-    finally:
-        try:
-            os.remove(exr)
-            os.rmdir(tmp)
-        except OSError:
-            pass
+    red = _state.get("redirect")
+    combined, depth = read_passes(scene, red)
     if combined.shape[:2] != (H, W):
         raise ValueError(f"render result is {combined.shape[1]} x {combined.shape[0]}, expected {W} x {H} (border renders are not supported)")
     if depth is None:
@@ -389,6 +403,21 @@ def finish_frame(scene) -> dict:
     img = composite_legend(scene, obs, img)
     t_legend = lap()
     store_result_image(img)
+    if red is not None:  # write where the user's settings say, as the engine would have
+        saved = _output_settings(scene)
+        _apply_output_settings(scene, red["user"])
+        try:
+            path = scene.render.frame_path(frame=scene.frame_current)
+            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+            bpy.data.images[RESULT_IMAGE].save_render(path, scene=scene)
+        finally:
+            _apply_output_settings(scene, saved)
+        t_write = lap()
+        info = {"frame": scene.frame_current, "engine": engine, "volumes": [o.name for o in obs], "file": path,
+                "seconds": clock[-1] - clock[0], "read_s": t_read, "volume_s": t_volume, "legend_s": t_legend,
+                "write_s": t_write, "command_line": True}
+        _state.setdefault("log", []).append(info)
+        return info
     path = written_file(scene)
     if path is not None:
         if scene.render.image_settings.media_type == "VIDEO":
@@ -402,6 +431,58 @@ def finish_frame(scene) -> dict:
             "write_s": t_write}
     _state.setdefault("log", []).append(info)
     return info
+
+
+# ---------------------------------------------------------------------------- command line
+# ``blender -b file.blend -f/-a`` renders without the render operator, which is what makes
+# the "Render Result" image; without it Python cannot read the engine's pixels. Then the
+# engine is made to write its passes as multilayer EXR into a temporary folder, and the
+# composite is written where the user's settings say.
+_OUTPUT_KEYS = ("media_type", "file_format", "color_mode", "color_depth", "exr_codec")
+
+
+def _output_settings(scene) -> dict:
+    r, s = scene.render, scene.render.image_settings
+    d = {k: getattr(s, k) for k in _OUTPUT_KEYS}
+    d.update(filepath=r.filepath, use_file_extension=r.use_file_extension)
+    return d
+
+
+def _apply_output_settings(scene, d: dict) -> None:
+    r, s = scene.render, scene.render.image_settings
+    for k in _OUTPUT_KEYS:  # media type first: it decides which formats exist
+        try:
+            if getattr(s, k) != d[k]:
+                setattr(s, k, d[k])
+        except (TypeError, ValueError):
+            pass
+    r.filepath, r.use_file_extension = d["filepath"], d["use_file_extension"]
+
+
+def _redirect_output(scene) -> None:
+    if any(i.type == "RENDER_RESULT" for i in bpy.data.images):
+        return
+    user = _output_settings(scene)
+    if user["media_type"] == "VIDEO":
+        print("[tetra_convexify] video output cannot include the volume: render images and encode them")
+        return
+    tmp = tempfile.mkdtemp(prefix="tetra_passes_")
+    _state["redirect"] = {"user": user, "tmp": tmp, "scene": scene.name}
+    _apply_output_settings(scene, dict(media_type="MULTI_LAYER_IMAGE", file_format="OPEN_EXR", color_mode="RGBA",
+                                       color_depth="32", exr_codec="ZIP", filepath=os.path.join(tmp, "pass_####"),
+                                       use_file_extension=True))
+
+
+def _end_redirect(scene) -> None:
+    red = _state.pop("redirect", None)
+    if red is None:
+        return
+    try:
+        _apply_output_settings(scene, red["user"])
+    finally:
+        import shutil
+
+        shutil.rmtree(red["tmp"], ignore_errors=True)
 
 
 # ---------------------------------------------------------------------------- handlers
@@ -420,6 +501,7 @@ def _prepare(scene):
             ob["tetra_hidden_for_render"] = 1
             ob.hide_render = True
             restore.append((ob, "hide_render", False))
+    _redirect_output(scene)
 
 
 def _restore(*_args):
@@ -432,6 +514,11 @@ def _restore(*_args):
             pass
     _state["restore"].clear()
     _state["renderers"].clear()
+    if "redirect" in _state:
+        sc = bpy.data.scenes.get(_state["redirect"]["scene"])
+        if sc is not None:
+            _end_redirect(sc)
+        _state.pop("redirect", None)
 
 
 @persistent

@@ -57,6 +57,7 @@ ob.location = cfg["location"]
 ob.rotation_euler = cfg["rotation"]
 s.show_volume = True
 ob.tetra_legend.show_render = cfg.get("legend", False)
+final._state["force_cpu"] = cfg.get("force_cpu", False)
 
 cd = bpy.data.cameras.new("cam")
 cam = bpy.data.objects.new("cam", cd)
@@ -74,6 +75,9 @@ for frame, keys in cfg.get("keys", {}).items():
     if "density" in keys:
         s.density = keys["density"]
         ob.keyframe_insert('tetra.density')
+    if "range_max" in keys:
+        s.range_max = keys["range_max"]
+        ob.keyframe_insert('tetra.range_max')
 
 if cfg.get("quad"):
     q = cfg["quad"]
@@ -119,6 +123,13 @@ im.file_format = "OPEN_EXR"
 im.color_depth = "32"
 im.color_mode = "RGBA"
 sc.render.filepath = cfg["out"]
+if cfg.get("no_render_result"):
+    # as `blender -b file.blend -f/-a` renders: without the operator's "Render Result" image
+    def _drop_render_result(scene, *_):
+        for i in list(bpy.data.images):
+            if i.type == "RENDER_RESULT":
+                bpy.data.images.remove(i)
+    bpy.app.handlers.render_init.insert(0, _drop_render_result)
 if cfg.get("frames"):
     sc.frame_start, sc.frame_end = cfg["frames"]
     bpy.ops.render.render(animation=True)
@@ -132,7 +143,8 @@ for f in (range(cfg["frames"][0], cfg["frames"][1] + 1) if cfg.get("frames") els
     sc.frame_set(f)
     tfs[f] = volume_source.object_transfer_function(ob).to_dict()
     cams[f] = [list(r) for r in cam.matrix_world]
-report({"tf": tfs, "cam_matrix": cams, "matrix": [list(r) for r in ob.matrix_world],
+out_settings = [im.media_type, im.file_format, im.color_depth, sc.render.filepath]
+report({"out_settings": out_settings, "tf": tfs, "cam_matrix": cams, "matrix": [list(r) for r in ob.matrix_world],
         "log": final._state.get("log", []), "hidden_after": ob.hide_render,
         "pass_z_after": sc.view_layers[0].use_pass_z})
 '''
@@ -259,12 +271,43 @@ def test_opaque_quad_clips_segments(blender_zip, tmp_path):
 
 
 def test_animation_follows_camera_and_keyframes(blender_zip, tmp_path):
-    keys = {"1": {"cam_location": [1.0, -5.2, 1.8], "density": 1.0},
-            "2": {"cam_location": [2.2, -4.6, 1.2], "density": 4.0}}
+    keys = {"1": {"cam_location": [1.0, -5.2, 1.8], "density": 1.0, "range_max": 1.0},
+            "2": {"cam_location": [2.2, -4.6, 1.2], "density": 4.0, "range_max": 0.7}}
     mesh, cfg, res = run_scene(tmp_path, frames=[1, 2], keys=keys)
     imgs = [read_image(tmp_path / f"frame_{f:04d}.exr") for f in (1, 2)]
     refs = [reference(mesh, cfg, res, frame=f)[0] for f in (1, 2)]
-    assert res["tf"]["1"] != res["tf"]["2"]
+    assert res["tf"]["1"]["range"] == [0.0, 1.0] and res["tf"]["2"]["range"] == pytest.approx([0.0, 0.7])
     for img, ref in zip(imgs, refs):
         assert p99(img, ref) <= P99
     assert p99(imgs[0], refs[1]) > 10 * P99  # the frames differ
+
+
+def test_cpu_path_without_gpu(blender_zip, tmp_path):
+    """The path taken where no GPU context exists (the exact CPU renderer with the clip)."""
+    quad = dict(centre=[0.4, -0.3, 0.6], u=[1.4, 0.0, 0.1], v=[0.0, 0.3, 0.9])
+    mesh, cfg, res = run_scene(tmp_path, quad=quad, force_cpu=True, size=[40, 32])
+    assert res["log"][-1]["engine"] == "cpu"
+    img = read_image(tmp_path / "still.exr")
+    ref, cam, clip = reference(mesh, cfg, res, quad=quad)
+    on = np.isfinite(clip)
+    want = ref.copy()
+    want[..., 3] = ref[..., 3] + (1 - ref[..., 3]) * on
+    pad = np.pad(on, 1, mode="edge")
+    edge = np.zeros_like(on)
+    for dj in (0, 1, 2):
+        for di in (0, 1, 2):
+            edge |= pad[dj:dj + on.shape[0], di:di + on.shape[1]] != on
+    assert p99(img[~edge], want[~edge]) <= 1 / 255
+
+
+def test_command_line_render_without_render_result(blender_zip, tmp_path):
+    """`blender -b file.blend -f 1 / -a` renders without the Render Result image the render
+    operator makes: the passes are then written as EXR by the engine into a temporary folder,
+    and the composite goes where the user's settings say (here frame_####.exr)."""
+    mesh, cfg, res = run_scene(tmp_path, frames=[1, 2], no_render_result=True)
+    assert all(e.get("command_line") for e in res["log"]) and len(res["log"]) == 2
+    assert res["out_settings"] == ["IMAGE", "OPEN_EXR", "32", cfg["out"]]
+    for f in (1, 2):
+        img = read_image(tmp_path / f"frame_{f:04d}.exr")
+        assert p99(img, reference(mesh, cfg, res, frame=f)[0]) <= P99
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".exr") == ["frame_0001.exr", "frame_0002.exr"]
