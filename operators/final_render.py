@@ -37,89 +37,10 @@ import numpy as np
 from bpy.app.handlers import persistent
 
 from . import storage
+from .gpu_pass import PASS_SCENE, run_with_gpu
 
 RESULT_IMAGE = "Tetra Render"
-PASS_SCENE = "tetra_gpu_pass"
-_state: dict = {"restore": [], "t_pre": 0.0, "job": None, "result": None, "renderers": {}}
-
-
-class TETRA_RE_gpu_pass(bpy.types.RenderEngine):
-    """Internal: runs the volume drawing of a final render with a GPU context."""
-
-    bl_idname = "TETRA_GPU_PASS"
-    bl_label = "Tetra GPU pass (internal)"
-    bl_use_gpu_context = True
-    bl_use_preview = False
-
-    def render(self, depsgraph):
-        job = _state.get("job")
-        if job is None:
-            return
-        try:
-            _state["result"] = ("ok", job())
-        except Exception as e:  # handed back to the caller, raised there
-            _state["result"] = ("error", e)
-
-
-def _gpu_active() -> bool:
-    try:
-        import gpu
-
-        gpu.types.GPUOffScreen(4, 4).free()
-        return True
-    except Exception:
-        return False
-
-
-def _pass_scene():
-    sc = bpy.data.scenes.get(PASS_SCENE)
-    if sc is None:
-        sc = bpy.data.scenes.new(PASS_SCENE)
-        cam = bpy.data.objects.new(PASS_SCENE, bpy.data.cameras.new(PASS_SCENE))
-        sc.collection.objects.link(cam)
-        sc.camera = cam
-        sc.render.resolution_x = sc.render.resolution_y = 4
-        sc.render.resolution_percentage = 100
-        sc.use_fake_user = False
-    sc.render.engine = TETRA_RE_gpu_pass.bl_idname
-    return sc
-
-
-def _drop_pass_scene():
-    sc = bpy.data.scenes.get(PASS_SCENE)
-    if sc is not None:
-        cam = sc.camera
-        data = cam.data if cam is not None else None
-        bpy.data.scenes.remove(sc)
-        if cam is not None:
-            bpy.data.objects.remove(cam)
-        if data is not None:
-            bpy.data.cameras.remove(data)
-
-
-def run_with_gpu(fn):
-    """fn() with an active GPU context: directly when one is active, else inside a nested
-    render of the internal GPU engine. Raises GPUUnavailable when neither works."""
-    from ..gpu_draw.context import GPUUnavailable
-
-    if _gpu_active():
-        return fn()
-    sc = _pass_scene()
-    _state["job"], _state["result"] = fn, None
-    try:
-        bpy.ops.render.render(scene=sc.name)
-    except Exception as e:
-        raise GPUUnavailable(f"nested GPU render failed: {e}") from e
-    finally:
-        _state["job"] = None
-        _drop_pass_scene()
-    res = _state.pop("result", None)
-    _state["result"] = None
-    if res is None:
-        raise GPUUnavailable("the GPU pass engine did not run")
-    if res[0] == "error":
-        raise res[1]
-    return res[1]
+_state: dict = {"restore": [], "t_pre": 0.0, "renderers": {}}
 
 
 # ---------------------------------------------------------------------------- scene facts
@@ -595,12 +516,9 @@ def _on_render_cancel(scene, *_):
 
 HANDLERS = (("render_init", _on_render_init), ("render_pre", _on_render_pre), ("render_post", _on_render_post),
             ("render_complete", _on_render_complete), ("render_cancel", _on_render_cancel))
-CLASSES = (TETRA_RE_gpu_pass,)
 
 
 def register():
-    for c in CLASSES:
-        bpy.utils.register_class(c)
     for name, fn in HANDLERS:
         lst = getattr(bpy.app.handlers, name)
         if fn not in lst:
@@ -612,5 +530,3 @@ def unregister():
         lst = getattr(bpy.app.handlers, name)
         if fn in lst:
             lst.remove(fn)
-    for c in reversed(CLASSES):
-        bpy.utils.unregister_class(c)

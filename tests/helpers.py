@@ -3,6 +3,9 @@
 Hand-made meshes with convexifications known by construction, random views, and the
 oriented-edge invariant of a sort. Test modules import from here, never from each other.
 """
+import json
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -77,3 +80,24 @@ def error_stats(a, b):
     """(mean, 99th percentile, max) of |a - b|."""
     e = np.abs(a - b).ravel()
     return float(e.mean()), float(np.percentile(e, 99)), float(e.max())
+
+
+# ---- the command line and colour spaces ------------------------------------------------------
+def cli(*args, check=True):
+    res = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", *map(str, args)],
+                         capture_output=True, text=True, cwd=ROOT, timeout=600)
+    if check:
+        assert res.returncode == 0, res.stderr
+        return json.loads(res.stdout)
+    return res
+
+
+def srgb_decode(v):
+    """IEC 61966-2-1, written out independently of core.image_io."""
+    v = np.asarray(v, float)
+    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+
+
+def srgb_encode(v):
+    v = np.asarray(v, float)
+    return np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)

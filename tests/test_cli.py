@@ -1,7 +1,5 @@
 """./run cli: JSON on stdout for good input; one 'error: ...' line and exit 2 for bad input."""
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import meshio
@@ -11,16 +9,9 @@ import pytest
 from tetra_convexify.core.mesh.writers import write_mesh
 from tetra_convexify.sample_scenes.generators import SAMPLES, make_sample
 
+from helpers import cli
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def cli(*args, check=True):
-    res = subprocess.run([sys.executable, "-m", "tetra_convexify.cli", *map(str, args)],
-                         capture_output=True, text=True, cwd=ROOT, timeout=600)
-    if check:
-        assert res.returncode == 0, res.stderr
-        return json.loads(res.stdout)
-    return res
 
 
 def independent_counts(points, tets):

@@ -3,7 +3,7 @@ the transfer function's colours (core.optics.legend computed here, independently
 CLI's compositing). Also `--direction` renders (orthographic camera)."""
 import numpy as np
 
-from test_cli import cli
+from helpers import cli
 from tetra_convexify.core.image_io import read_image
 from tetra_convexify.core.mesh.writers import write_mesh
 from tetra_convexify.core.optics.legend import bar_pixels, layout_legend

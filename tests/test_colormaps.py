@@ -17,18 +17,9 @@ from tetra_convexify.core.optics.legend import format_ticks, nice_ticks
 from tetra_convexify.core.optics.tf_files import TFFileError, read_tf_file, write_tf_file
 from tetra_convexify.core.optics.transfer import TransferFunction
 
+from helpers import srgb_decode, srgb_encode
+
 mpl_listed = pytest.importorskip("matplotlib._cm_listed")
-
-
-def srgb_decode(v):
-    """IEC 61966-2-1, written out independently of core.image_io."""
-    v = np.asarray(v, float)
-    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
-
-
-def srgb_encode(v):
-    v = np.asarray(v, float)
-    return np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
 
 
 @pytest.mark.parametrize("name", ["viridis", "plasma", "inferno", "magma", "cividis", "turbo"])

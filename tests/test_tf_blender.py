@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from blender_harness import blender_zip, run_in_blender  # noqa: F401 (fixture)
-from test_colormaps import srgb_decode
+from helpers import srgb_decode
 
 pytestmark = pytest.mark.blender
 
