@@ -4,7 +4,8 @@ Design: the scene's engine (Workbench, EEVEE, Cycles, any other) renders as usua
 depth pass switched on for the duration of the render; then, per frame, in ``render_post``:
 
 1. the Render Result (Combined + Depth, every pass linear float) is saved to a temporary
-   multilayer EXR and read back (the only way Python can read a Render Result's pixels);
+   multilayer EXR and read back (the only way Python can read a Render Result's pixels;
+   render_passes.py);
 2. each shown volume is drawn for this frame's camera with the depth as a clip: every ray
    segment ends at the opaque surface's depth (``VolumeRenderer.set_depth_clip``), so a
    surface inside a tet cuts it exactly; with a GPU context the viewport renderer draws
@@ -15,8 +16,8 @@ depth pass switched on for the duration of the render; then, per frame, in ``ren
    frame, over that file, saved with the scene's own output settings (format, bit depth,
    view transform) through ``Image.save_render``.
 
-A GPU context inside a render handler: Blender gives one to a RenderEngine that sets
-``bl_use_gpu_context``. A tiny internal engine (``TETRA_GPU_PASS``) is rendered nested
+A GPU context inside a render handler (gpu_pass.py): Blender gives one to a RenderEngine
+that sets ``bl_use_gpu_context``. A tiny internal engine (``TETRA_GPU_PASS``) is rendered nested
 from the handler (a 4 x 4 throw-away scene) and runs the drawing in its ``render()``; this
 works in background mode without a display (Mesa llvmpipe through EGL here).
 
@@ -28,7 +29,6 @@ instead (see "command line" below).
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 import traceback
 
@@ -38,88 +38,11 @@ from bpy.app.handlers import persistent
 
 from . import storage
 
-RESULT_IMAGE = "Tetra Render"
-PASS_SCENE = "tetra_gpu_pass"
-_state: dict = {"restore": [], "t_pre": 0.0, "job": None, "result": None, "renderers": {}}
+from .gpu_pass import PASS_SCENE, run_with_gpu
+from .render_passes import (RESULT_IMAGE, apply_output_settings, output_settings, read_passes,
+                            end_redirect, redirect_output, store_result_image, written_file)
 
-
-class TETRA_RE_gpu_pass(bpy.types.RenderEngine):
-    """Internal: runs the volume drawing of a final render with a GPU context."""
-
-    bl_idname = "TETRA_GPU_PASS"
-    bl_label = "Tetra GPU pass (internal)"
-    bl_use_gpu_context = True
-    bl_use_preview = False
-
-    def render(self, depsgraph):
-        job = _state.get("job")
-        if job is None:
-            return
-        try:
-            _state["result"] = ("ok", job())
-        except Exception as e:  # handed back to the caller, raised there
-            _state["result"] = ("error", e)
-
-
-def _gpu_active() -> bool:
-    try:
-        import gpu
-
-        gpu.types.GPUOffScreen(4, 4).free()
-        return True
-    except Exception:
-        return False
-
-
-def _pass_scene():
-    sc = bpy.data.scenes.get(PASS_SCENE)
-    if sc is None:
-        sc = bpy.data.scenes.new(PASS_SCENE)
-        cam = bpy.data.objects.new(PASS_SCENE, bpy.data.cameras.new(PASS_SCENE))
-        sc.collection.objects.link(cam)
-        sc.camera = cam
-        sc.render.resolution_x = sc.render.resolution_y = 4
-        sc.render.resolution_percentage = 100
-        sc.use_fake_user = False
-    sc.render.engine = TETRA_RE_gpu_pass.bl_idname
-    return sc
-
-
-def _drop_pass_scene():
-    sc = bpy.data.scenes.get(PASS_SCENE)
-    if sc is not None:
-        cam = sc.camera
-        data = cam.data if cam is not None else None
-        bpy.data.scenes.remove(sc)
-        if cam is not None:
-            bpy.data.objects.remove(cam)
-        if data is not None:
-            bpy.data.cameras.remove(data)
-
-
-def run_with_gpu(fn):
-    """fn() with an active GPU context: directly when one is active, else inside a nested
-    render of the internal GPU engine. Raises GPUUnavailable when neither works."""
-    from ..gpu_draw.context import GPUUnavailable
-
-    if _gpu_active():
-        return fn()
-    sc = _pass_scene()
-    _state["job"], _state["result"] = fn, None
-    try:
-        bpy.ops.render.render(scene=sc.name)
-    except Exception as e:
-        raise GPUUnavailable(f"nested GPU render failed: {e}") from e
-    finally:
-        _state["job"] = None
-        _drop_pass_scene()
-    res = _state.pop("result", None)
-    _state["result"] = None
-    if res is None:
-        raise GPUUnavailable("the GPU pass engine did not run")
-    if res[0] == "error":
-        raise res[1]
-    return res[1]
+_state: dict = {"restore": [], "t_pre": 0.0, "renderers": {}}
 
 
 # ---------------------------------------------------------------------------- scene facts
@@ -150,68 +73,6 @@ def scene_camera(scene, width: int, height: int):
         raise ValueError("the scene has no camera")
     r = scene.render
     return camera_from_blender(scene.camera, width, height, r.pixel_aspect_x / r.pixel_aspect_y)
-
-
-# ---------------------------------------------------------------------------- render result
-def read_multilayer(path, layer: str | None = None) -> tuple[np.ndarray, np.ndarray | None]:
-    """(combined (H, W, 4), depth (H, W) or None) of one view layer of a Blender multilayer
-    EXR (single- or multi-part), row 0 at the top, linear premultiplied."""
-    import OpenImageIO as oiio
-
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise OSError(f"cannot read {path}: {oiio.geterror()}")
-    found: dict = {}
-    try:
-        sub = 0
-        while inp.seek_subimage(sub, 0):
-            spec = inp.spec()
-            names = list(spec.channelnames)
-            pix = None
-            for ci, name in enumerate(names):
-                parts = name.split(".")
-                if len(parts) < 3:
-                    continue
-                lay, pas, ch = ".".join(parts[:-2]), parts[-2], parts[-1]
-                if layer is not None and lay != layer:
-                    continue
-                if (pas, ch) in found:
-                    continue
-                if pas in ("Combined", "Depth"):
-                    if pix is None:
-                        pix = np.asarray(inp.read_image(sub, 0, 0, len(names), "float"), np.float32)
-                        pix = pix.reshape(spec.height, spec.width, len(names))
-                    found[(pas, ch)] = pix[..., ci]
-                    found.setdefault("layer", lay)
-            sub += 1
-    finally:
-        inp.close()
-    if not all(("Combined", c) in found for c in "RGBA"):
-        raise ValueError(f"{path}: no Combined pass" + (f" in view layer {layer!r}" if layer else ""))
-    combined = np.stack([found[("Combined", c)] for c in "RGBA"], axis=-1)
-    depth = found.get(("Depth", "Z"))
-    return combined, depth
-
-
-def save_render_result(scene, path) -> None:
-    """The scene's Render Result as a 32-bit multilayer EXR (all passes)."""
-    im = bpy.data.images.get("Render Result")
-    if im is None or im.type != "RENDER_RESULT":
-        im = next((i for i in bpy.data.images if i.type == "RENDER_RESULT"), None)
-    if im is None:
-        raise RuntimeError("no Render Result image to read the engine's pixels from")
-    s = scene.render.image_settings
-    saved = (s.media_type, s.file_format, s.color_depth, s.exr_codec)
-    try:
-        s.media_type = "MULTI_LAYER_IMAGE"
-        s.color_depth = "32"
-        s.exr_codec = "ZIP"
-        im.save_render(str(path), scene=scene)
-    finally:
-        s.media_type = saved[0]
-        if s.file_format != saved[1]:
-            s.file_format = saved[1]
-        s.color_depth, s.exr_codec = saved[2], saved[3]
 
 
 # ---------------------------------------------------------------------------- drawing
@@ -314,76 +175,6 @@ def composite_volumes(scene, combined, depth, camera, engine: str = "auto"):
     return draw_all(render_volume_cpu), "cpu"
 
 
-def store_result_image(rgba: np.ndarray):
-    """Put (H, W, 4) linear premultiplied RGBA into the float image "Tetra Render"."""
-    H, W = rgba.shape[:2]
-    im = bpy.data.images.get(RESULT_IMAGE)
-    if im is None or tuple(im.size) != (W, H) or not im.is_float:
-        if im is not None:
-            bpy.data.images.remove(im)
-        im = bpy.data.images.new(RESULT_IMAGE, W, H, alpha=True, float_buffer=True)
-    im.colorspace_settings.name = _linear_name()
-    im.alpha_mode = "PREMUL"
-    im.pixels.foreach_set(np.ascontiguousarray(rgba[::-1], dtype=np.float32).reshape(-1))
-    im.update()
-    return im
-
-
-def _linear_name() -> str:
-    items = bpy.types.ColorManagedInputColorspaceSettings.bl_rna.properties["name"].enum_items.keys()
-    for n in ("Linear Rec.709", "Linear", "Linear CIE-XYZ D65"):
-        if n in items:
-            return n
-    return items[0]
-
-
-def written_file(scene) -> str | None:
-    """The file the engine wrote for the current frame, if any (newer than render_pre)."""
-    r = scene.render
-    cands = [r.frame_path(frame=scene.frame_current)]
-    still = bpy.path.abspath(r.filepath)
-    if r.use_file_extension and not still.lower().endswith(r.file_extension.lower()):
-        still += r.file_extension
-    cands.append(still)
-    t0 = _state["t_pre"]
-    best = None
-    for p in cands:
-        try:
-            mt = os.path.getmtime(p)
-        except OSError:
-            continue
-        if mt >= t0 - 1e-3 and (best is None or mt > best[0]):
-            best = (mt, p)
-    return None if best is None else best[1]
-
-
-def read_passes(scene, redirect=None):
-    """(Combined (H, W, 4), Depth (H, W) or None) of the frame just rendered."""
-    if redirect is not None:  # the engine wrote its passes for us (command-line render)
-        exr = scene.render.frame_path(frame=scene.frame_current)
-        try:
-            return read_multilayer(exr)
-        finally:
-            os.remove(exr)
-    tmp = tempfile.mkdtemp(prefix="tetra_render_")
-    exr = os.path.join(tmp, "result.exr")
-    try:
-        try:
-            save_render_result(scene, exr)
-        except RuntimeError:
-            # No Render Result image and no redirect: a multilayer EXR the engine wrote has the passes.
-            written = written_file(scene)
-            if written is None or scene.render.image_settings.media_type != "MULTI_LAYER_IMAGE":
-                raise RuntimeError("no Render Result image to read the engine's pixels from; render with "
-                                   "bpy.ops.render.render or write multilayer EXR") from None
-            return read_multilayer(written)
-        return read_multilayer(exr)
-    finally:
-        if os.path.exists(exr):
-            os.remove(exr)
-        os.rmdir(tmp)
-
-
 def finish_frame(scene) -> dict:
     """Composite the volumes into this frame's render (see the module docstring); returns
     what was done (for tests and the console)."""
@@ -401,7 +192,7 @@ def finish_frame(scene) -> dict:
         return round(clock[-1] - clock[-2], 4)
 
     red = _state.get("redirect")
-    combined, depth = read_passes(scene, red)
+    combined, depth = read_passes(scene, red, _state["t_pre"])
     if combined.shape[:2] != (H, W):
         raise ValueError(f"render result is {combined.shape[1]} x {combined.shape[0]}, expected {W} x {H} (border renders are not supported)")
     if depth is None:
@@ -415,21 +206,21 @@ def finish_frame(scene) -> dict:
     t_legend = lap()
     store_result_image(img)
     if red is not None:  # write where the user's settings say, as the engine would have
-        saved = _output_settings(scene)
-        _apply_output_settings(scene, red["user"])
+        saved = output_settings(scene)
+        apply_output_settings(scene, red["user"])
         try:
             path = scene.render.frame_path(frame=scene.frame_current)
             os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
             bpy.data.images[RESULT_IMAGE].save_render(path, scene=scene)
         finally:
-            _apply_output_settings(scene, saved)
+            apply_output_settings(scene, saved)
         t_write = lap()
         info = {"frame": scene.frame_current, "engine": engine, "volumes": [o.name for o in obs], "file": path,
                 "seconds": clock[-1] - clock[0], "read_s": t_read, "volume_s": t_volume, "legend_s": t_legend,
                 "write_s": t_write, "command_line": True}
         _state.setdefault("log", []).append(info)
         return info
-    path = written_file(scene)
+    path = written_file(scene, _state["t_pre"])
     if path is not None:
         if scene.render.image_settings.media_type == "VIDEO":
             print(f"[tetra_convexify] {path}: video output cannot be rewritten; render images and encode them")
@@ -442,58 +233,6 @@ def finish_frame(scene) -> dict:
             "write_s": t_write}
     _state.setdefault("log", []).append(info)
     return info
-
-
-# ---------------------------------------------------------------------------- command line
-# ``blender -b file.blend -f/-a`` renders without the render operator, which is what makes
-# the "Render Result" image; without it Python cannot read the engine's pixels. Then the
-# engine is made to write its passes as multilayer EXR into a temporary folder, and the
-# composite is written where the user's settings say.
-_OUTPUT_KEYS = ("media_type", "file_format", "color_mode", "color_depth", "exr_codec")
-
-
-def _output_settings(scene) -> dict:
-    r, s = scene.render, scene.render.image_settings
-    d = {k: getattr(s, k) for k in _OUTPUT_KEYS}
-    d.update(filepath=r.filepath, use_file_extension=r.use_file_extension)
-    return d
-
-
-def _apply_output_settings(scene, d: dict) -> None:
-    r, s = scene.render, scene.render.image_settings
-    for k in _OUTPUT_KEYS:  # media type first: it decides which formats exist
-        try:
-            if getattr(s, k) != d[k]:
-                setattr(s, k, d[k])
-        except (TypeError, ValueError):
-            pass
-    r.filepath, r.use_file_extension = d["filepath"], d["use_file_extension"]
-
-
-def _redirect_output(scene) -> None:
-    if any(i.type == "RENDER_RESULT" for i in bpy.data.images):
-        return
-    user = _output_settings(scene)
-    if user["media_type"] == "VIDEO":
-        print("[tetra_convexify] video output cannot include the volume: render images and encode them")
-        return
-    tmp = tempfile.mkdtemp(prefix="tetra_passes_")
-    _state["redirect"] = {"user": user, "tmp": tmp, "scene": scene.name}
-    _apply_output_settings(scene, dict(media_type="MULTI_LAYER_IMAGE", file_format="OPEN_EXR", color_mode="RGBA",
-                                       color_depth="32", exr_codec="ZIP", filepath=os.path.join(tmp, "pass_####"),
-                                       use_file_extension=True))
-
-
-def _end_redirect(scene) -> None:
-    red = _state.pop("redirect", None)
-    if red is None:
-        return
-    try:
-        _apply_output_settings(scene, red["user"])
-    finally:
-        import shutil
-
-        shutil.rmtree(red["tmp"], ignore_errors=True)
 
 
 # ---------------------------------------------------------------------------- handlers
@@ -512,7 +251,9 @@ def _prepare(scene):
             ob["tetra_hidden_for_render"] = 1
             ob.hide_render = True
             restore.append((ob, "hide_render", False))
-    _redirect_output(scene)
+    red = redirect_output(scene)
+    if red is not None:
+        _state["redirect"] = red
 
 
 def _restore(*_args):
@@ -526,10 +267,10 @@ def _restore(*_args):
     _state["restore"].clear()
     _state["renderers"].clear()
     if "redirect" in _state:
-        sc = bpy.data.scenes.get(_state["redirect"]["scene"])
+        red = _state.pop("redirect")
+        sc = bpy.data.scenes.get(red["scene"])
         if sc is not None:
-            _end_redirect(sc)
-        _state.pop("redirect", None)
+            end_redirect(sc, red)
 
 
 @persistent
@@ -606,12 +347,10 @@ def _on_render_cancel(scene, *_):
 
 HANDLERS = (("render_init", _on_render_init), ("render_pre", _on_render_pre), ("render_post", _on_render_post),
             ("render_complete", _on_render_complete), ("render_cancel", _on_render_cancel))
-CLASSES = (TETRA_RE_gpu_pass,)
-
-
 def register():
-    for c in CLASSES:
-        bpy.utils.register_class(c)
+    from . import gpu_pass
+
+    gpu_pass.register()
     for name, fn in HANDLERS:
         lst = getattr(bpy.app.handlers, name)
         if fn not in lst:
@@ -623,5 +362,6 @@ def unregister():
         lst = getattr(bpy.app.handlers, name)
         if fn in lst:
             lst.remove(fn)
-    for c in reversed(CLASSES):
-        bpy.utils.unregister_class(c)
+    from . import gpu_pass
+
+    gpu_pass.unregister()

@@ -62,7 +62,7 @@ def composite_legend(scene, objects, rgba):
     H, W = rgba.shape[:2]
     from ..gpu_draw.context import GPUUnavailable
     from ..gpu_draw.legend import bar_only_image, render_legend_image
-    from .final_render import run_with_gpu
+    from .gpu_pass import run_with_gpu
 
     out = rgba
     for ob in obs:
