@@ -39,10 +39,10 @@ from bpy.app.handlers import persistent
 from . import storage
 
 from .gpu_pass import PASS_SCENE, run_with_gpu
-from .render_passes import (RESULT_IMAGE, apply_output_settings, output_settings, read_passes,
+from .render_passes import (RESULT_IMAGE, apply_output_settings, output_candidates, output_settings, read_passes,
                             end_redirect, redirect_output, store_result_image, written_file)
 
-_state: dict = {"restore": [], "t_pre": 0.0, "renderers": {}}
+_state: dict = {"restore": [], "before": {}, "renderers": {}}
 
 
 # ---------------------------------------------------------------------------- scene facts
@@ -192,7 +192,7 @@ def finish_frame(scene) -> dict:
         return round(clock[-1] - clock[-2], 4)
 
     red = _state.get("redirect")
-    combined, depth = read_passes(scene, red, _state["t_pre"])
+    combined, depth = read_passes(scene, red, _state["before"])
     if combined.shape[:2] != (H, W):
         raise ValueError(f"render result is {combined.shape[1]} x {combined.shape[0]}, expected {W} x {H} (border renders are not supported)")
     if depth is None:
@@ -220,7 +220,7 @@ def finish_frame(scene) -> dict:
                 "write_s": t_write, "command_line": True}
         _state.setdefault("log", []).append(info)
         return info
-    path = written_file(scene, _state["t_pre"])
+    path = written_file(scene, _state["before"])
     if path is not None:
         if scene.render.image_settings.media_type == "VIDEO":
             print(f"[tetra_convexify] {path}: video output cannot be rewritten; render images and encode them")
@@ -286,7 +286,7 @@ def _on_render_init(scene, *_):
 @persistent
 def _on_render_pre(scene, *_):
     if scene.name != PASS_SCENE:
-        _state["t_pre"] = time.time()
+        _state["before"] = output_candidates(scene)
 
 
 @persistent

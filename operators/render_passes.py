@@ -100,27 +100,35 @@ def _linear_name() -> str:
     return items[0]
 
 
-def written_file(scene, t_pre: float) -> str | None:
-    """The file the engine wrote for the current frame, if any (newer than render_pre)."""
+def output_candidates(scene) -> dict:
+    """{path: mtime_ns or None} of the files the engine may write for the current frame (the
+    frame path of animations, the plain path of stills). Taken at render_pre, compared after:
+    file times come from a coarse kernel clock, so comparing them with time.time() misses
+    files written within a few milliseconds."""
     r = scene.render
-    cands = [r.frame_path(frame=scene.frame_current)]
     still = bpy.path.abspath(r.filepath)
     if r.use_file_extension and not still.lower().endswith(r.file_extension.lower()):
         still += r.file_extension
-    cands.append(still)
-    t0 = t_pre
-    best = None
-    for p in cands:
+    out = {}
+    for p in (r.frame_path(frame=scene.frame_current), still):
         try:
-            mt = os.path.getmtime(p)
+            out[p] = os.stat(p).st_mtime_ns
         except OSError:
-            continue
-        if mt >= t0 - 1e-3 and (best is None or mt > best[0]):
-            best = (mt, p)
+            out[p] = None
+    return out
+
+
+def written_file(scene, before: dict) -> str | None:
+    """The file the engine wrote for the current frame, if any: a candidate whose
+    modification time changed since ``before`` (``output_candidates`` at render_pre)."""
+    best = None
+    for p, now in output_candidates(scene).items():
+        if now is not None and now != before.get(p, -1) and (best is None or now > best[0]):
+            best = (now, p)
     return None if best is None else best[1]
 
 
-def read_passes(scene, redirect=None, t_pre: float = 0.0):
+def read_passes(scene, redirect=None, before: dict | None = None):
     """(Combined (H, W, 4), Depth (H, W) or None) of the frame just rendered."""
     if redirect is not None:  # the engine wrote its passes for us (command-line render)
         exr = scene.render.frame_path(frame=scene.frame_current)
@@ -135,7 +143,7 @@ def read_passes(scene, redirect=None, t_pre: float = 0.0):
             save_render_result(scene, exr)
         except RuntimeError:
             # No Render Result image and no redirect: a multilayer EXR the engine wrote has the passes.
-            written = written_file(scene, t_pre)
+            written = written_file(scene, before or {})
             if written is None or scene.render.image_settings.media_type != "MULTI_LAYER_IMAGE":
                 raise RuntimeError("no Render Result image to read the engine's pixels from; render with "
                                    "bpy.ops.render.render or write multilayer EXR") from None
