@@ -1,8 +1,9 @@
 """A GPU context for drawing inside render handlers, where Blender has none active.
 
 Blender gives one to a RenderEngine that sets ``bl_use_gpu_context``: ``run_with_gpu``
-renders a 4 x 4 throw-away scene with the tiny internal engine below, nested from the
-handler, and runs the drawing in its ``render()``. Works in background mode without a
+registers the tiny internal engine below (only for that moment, so it never appears in the
+engine menu), renders a 4 x 4 throw-away scene with it, nested from the handler, and runs
+the drawing in its ``render()``. Works in background mode without a
 display (Mesa llvmpipe through EGL here). Where a context is active the function runs
 directly.
 """
@@ -75,15 +76,21 @@ def run_with_gpu(fn):
 
     if _gpu_active():
         return fn()
-    sc = _pass_scene()
+    # Registered only for the nested render, so that it never shows in the engine menu.
+    registered = TETRA_RE_gpu_pass.is_registered
+    if not registered:
+        bpy.utils.register_class(TETRA_RE_gpu_pass)
     _job["fn"], _job["result"] = fn, None
     try:
+        sc = _pass_scene()
         bpy.ops.render.render(scene=sc.name)
     except Exception as e:
         raise GPUUnavailable(f"nested GPU render failed: {e}") from e
     finally:
         _job["fn"] = None
         _drop_pass_scene()
+        if not registered:
+            bpy.utils.unregister_class(TETRA_RE_gpu_pass)
     res, _job["result"] = _job["result"], None
     if res is None:
         raise GPUUnavailable("the GPU pass engine did not run")
@@ -93,8 +100,9 @@ def run_with_gpu(fn):
 
 
 def register():
-    bpy.utils.register_class(TETRA_RE_gpu_pass)
+    pass  # the engine is registered only while run_with_gpu needs it
 
 
 def unregister():
-    bpy.utils.unregister_class(TETRA_RE_gpu_pass)
+    if TETRA_RE_gpu_pass.is_registered:
+        bpy.utils.unregister_class(TETRA_RE_gpu_pass)
