@@ -1,14 +1,18 @@
-"""A GPU context inside a render handler: Blender gives one to a RenderEngine that sets
-``bl_use_gpu_context``. ``run_with_gpu(fn)`` renders a tiny internal engine
-(``TETRA_GPU_PASS``, a 4 x 4 throw-away scene) nested from the handler and runs ``fn`` in its
-``render()``; this works in background mode without a display (Mesa llvmpipe through EGL).
-Used by final renders (volumes) and the colour legend."""
+"""A GPU context for drawing inside render handlers, where Blender has none active.
+
+Blender gives one to a RenderEngine that sets ``bl_use_gpu_context``: ``run_with_gpu``
+registers the tiny internal engine below (only for that moment, so it never appears in the
+engine menu), renders a 4 x 4 throw-away scene with it, nested from the handler, and runs
+the drawing in its ``render()``. Works in background mode without a
+display (Mesa llvmpipe through EGL here). Where a context is active the function runs
+directly.
+"""
 from __future__ import annotations
 
 import bpy
 
 PASS_SCENE = "tetra_gpu_pass"
-_pass: dict = {"job": None, "result": None}  # the job of the nested render and what it returned
+_job: dict = {"fn": None, "result": None}
 
 
 class TETRA_RE_gpu_pass(bpy.types.RenderEngine):
@@ -20,13 +24,13 @@ class TETRA_RE_gpu_pass(bpy.types.RenderEngine):
     bl_use_preview = False
 
     def render(self, depsgraph):
-        job = _pass["job"]
+        job = _job["fn"]
         if job is None:
             return
         try:
-            _pass["result"] = ("ok", job())
+            _job["result"] = ("ok", job())
         except Exception as e:  # handed back to the caller, raised there
-            _pass["result"] = ("error", e)
+            _job["result"] = ("error", e)
 
 
 def _gpu_active() -> bool:
@@ -72,17 +76,22 @@ def run_with_gpu(fn):
 
     if _gpu_active():
         return fn()
-    sc = _pass_scene()
-    _pass["job"], _pass["result"] = fn, None
+    # Registered only for the nested render, so that it never shows in the engine menu.
+    registered = TETRA_RE_gpu_pass.is_registered
+    if not registered:
+        bpy.utils.register_class(TETRA_RE_gpu_pass)
+    _job["fn"], _job["result"] = fn, None
     try:
+        sc = _pass_scene()
         bpy.ops.render.render(scene=sc.name)
     except Exception as e:
         raise GPUUnavailable(f"nested GPU render failed: {e}") from e
     finally:
-        _pass["job"] = None
+        _job["fn"] = None
         _drop_pass_scene()
-    res = _pass.pop("result", None)
-    _pass["result"] = None
+        if not registered:
+            bpy.utils.unregister_class(TETRA_RE_gpu_pass)
+    res, _job["result"] = _job["result"], None
     if res is None:
         raise GPUUnavailable("the GPU pass engine did not run")
     if res[0] == "error":
@@ -90,14 +99,10 @@ def run_with_gpu(fn):
     return res[1]
 
 
-CLASSES = (TETRA_RE_gpu_pass,)
-
-
 def register():
-    for c in CLASSES:
-        bpy.utils.register_class(c)
+    pass  # the engine is registered only while run_with_gpu needs it
 
 
 def unregister():
-    for c in reversed(CLASSES):
-        bpy.utils.unregister_class(c)
+    if TETRA_RE_gpu_pass.is_registered:
+        bpy.utils.unregister_class(TETRA_RE_gpu_pass)
