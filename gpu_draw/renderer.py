@@ -22,6 +22,7 @@ Spans are drawn in order of their position in the sort, whatever order they come
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -29,6 +30,17 @@ from ..core.optics.lighting import as_light
 from . import packing
 from .shaders import get_shader, params_block
 
+
+
+class _Frame(NamedTuple):
+    """One draw's view in the renderer's shifted object space."""
+
+    view: np.ndarray       # (4, 4) world -> eye
+    proj: np.ndarray       # (4, 4) eye -> clip
+    to_world: np.ndarray   # (4, 4) shifted object space -> world
+    eye_obj: np.ndarray    # (4,) eye point (w = 1) or viewing direction (w = 0), object space
+    light_obj: np.ndarray  # (3,) unit vector towards the light, object space
+    light: object          # core.optics.lighting.Light
 
 
 def _eye_from_matrices(view: np.ndarray, proj: np.ndarray) -> np.ndarray:
@@ -210,7 +222,34 @@ class VolumeRenderer:
         order, spans = self.prepare_order(order, group_spans)
         if len(order) == 0:
             return
-        lt = as_light(light)
+        frame = self._frame(view_matrix, projection_matrix, model_matrix, eye_or_direction, as_light(light))
+        self._upload_static()
+        from . import textures as T
+
+        texels = packing.order_texels(order)
+        t1 = time.perf_counter()
+        order_tex = T.texture_2d(texels, "R32F")
+        t2 = time.perf_counter()
+        bind, draw_slots = self._pipeline(frame, order_tex, len(order))
+        saved_blend, saved_depth, saved_mask = gpu.state.blend_get(), gpu.state.depth_test_get(), gpu.state.depth_mask_get()
+        try:
+            # draw front faces only; a mirroring transform flips the screen winding
+            gpu.state.face_culling_set("FRONT" if np.linalg.det(frame.to_world[:3, :3]) < 0 else "BACK")
+            gpu.state.depth_mask_set(False)
+            gpu.state.depth_test_set(depth_test)
+            gpu.state.blend_set("ALPHA_PREMULT")
+            self.last_peel = self._draw_in_order(spans, len(order), bind, draw_slots, depth_test, max_layers)
+            t3 = time.perf_counter()
+            # CPU seconds of the last frame: index build, order upload, draw submission
+            self.last_timings = dict(index=t1 - t0, upload=t2 - t1, submit=t3 - t2)
+        finally:
+            gpu.state.face_culling_set("NONE")
+            gpu.state.blend_set(saved_blend)
+            gpu.state.depth_test_set(saved_depth)
+            gpu.state.depth_mask_set(saved_mask)
+
+    def _frame(self, view_matrix, projection_matrix, model_matrix, eye_or_direction, lt) -> "_Frame":
+        """The view in the renderer's shifted object space: matrices, eye and light."""
         view = np.asarray(view_matrix, float).reshape(4, 4)
         proj = np.asarray(projection_matrix, float).reshape(4, 4)
         model = np.eye(4) if model_matrix is None else np.asarray(model_matrix, float).reshape(4, 4)
@@ -226,35 +265,34 @@ class VolumeRenderer:
         # scales the object-space unit vector M^-1 L / |M^-1 L| gives the same G.L.
         light_obj = inv[:3, :3] @ np.asarray((0.0, 0.0, 1.0) if lt.direction is None else lt.direction, float)
         light_obj = light_obj / (np.linalg.norm(light_obj) or 1.0)
-        ti = self.table_info
+        return _Frame(view, proj, to_world, eye_obj, light_obj, lt)
 
-        self._upload_static()
-        from . import textures as T
+    def _params(self, frame: "_Frame", mode: int):
+        """The shader's uniform block for one pass (mode 0: plain, 1/2: peeling passes)."""
+        import gpu
 
-        texels = packing.order_texels(order)
-        t1 = time.perf_counter()
-        order_tex = T.texture_2d(texels, "R32F")
-        t2 = time.perf_counter()
-        batch = self._batch(len(order))
+        ti, lt, proj = self.table_info, frame.light, frame.proj
+        block = params_block(
+            proj @ frame.view @ frame.to_world,
+            frame.eye_obj,
+            [*frame.light_obj, 1.0 if lt.direction is None else 0.0],
+            [lt.ambient, lt.diffuse, lt.specular, lt.exponent],
+            [-1.0 if lt.weight is None else float(lt.weight), ti["ref_length"], 0.0, 0.0],
+            [ti["lo"], 1.0 / (ti["hi"] - ti["lo"]), proj[2, 2], proj[2, 3]],
+            [*ti["dims"], packing.TEXTURE_WIDTH],
+            [mode, self._clip_mode(proj), 0, 0],
+            frame.to_world[:3, :3],
+        )
+        return gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", len(block) // 4, np.frombuffer(block, np.float32)))
+
+    def _pipeline(self, frame: "_Frame", order_tex, n_slots: int):
+        """(bind(mode, layer_tex) -> uniform buffer to keep alive, draw_slots(a, b)) for this frame."""
+        batch = self._batch(n_slots)
         shader = get_shader()
         g = self._gpu
 
-        def params(mode):
-            block = params_block(
-                proj @ view @ to_world,
-                eye_obj,
-                [*light_obj, 1.0 if lt.direction is None else 0.0],
-                [lt.ambient, lt.diffuse, lt.specular, lt.exponent],
-                [-1.0 if lt.weight is None else float(lt.weight), ti["ref_length"], 0.0, 0.0],
-                [ti["lo"], 1.0 / (ti["hi"] - ti["lo"]), proj[2, 2], proj[2, 3]],
-                [*ti["dims"], packing.TEXTURE_WIDTH],
-                [mode, self._clip_mode(proj), 0, 0],
-                to_world[:3, :3],
-            )
-            return gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", len(block) // 4, np.frombuffer(block, np.float32)))
-
         def bind(mode, layer_tex):
-            ubo = params(mode)
+            ubo = self._params(frame, mode)
             shader.bind()
             shader.uniform_block("P", ubo)
             shader.uniform_sampler("tet_data", g["tet_data"])
@@ -272,35 +310,26 @@ class VolumeRenderer:
                 batch.draw_range(shader, elem_start=packing.VERTS_PER_TET * a,
                                  elem_count=packing.VERTS_PER_TET * (b - a))
 
-        saved_blend, saved_depth, saved_mask = gpu.state.blend_get(), gpu.state.depth_test_get(), gpu.state.depth_mask_get()
-        try:
-            # draw front faces only; a mirroring transform flips the screen winding
-            gpu.state.face_culling_set("FRONT" if np.linalg.det(to_world[:3, :3]) < 0 else "BACK")
-            gpu.state.depth_mask_set(False)
-            gpu.state.depth_test_set(depth_test)
-            gpu.state.blend_set("ALPHA_PREMULT")
-            ubo0 = bind(0, g["dummy_depth"])
-            start = 0
-            peel = dict(groups=len(spans), layers=0, max_group_layers=0, truncated_groups=0)
-            for a, b in spans:  # a few groups: loop over groups, not cells
-                draw_slots(start, a)
-                layers, truncated = self._draw_group_peeled(a, b, bind, draw_slots, depth_test, max_layers)
-                peel["layers"] += layers
-                peel["max_group_layers"] = max(peel["max_group_layers"], layers)
-                peel["truncated_groups"] += int(truncated)
-                ubo0 = bind(0, g["dummy_depth"])
-                start = b
-            self.last_peel = peel
-            draw_slots(start, len(order))
-            del ubo0
-            t3 = time.perf_counter()
-            # CPU seconds of the last frame: index build, order upload, draw submission
-            self.last_timings = dict(index=t1 - t0, upload=t2 - t1, submit=t3 - t2)
-        finally:
-            gpu.state.face_culling_set("NONE")
-            gpu.state.blend_set(saved_blend)
-            gpu.state.depth_test_set(saved_depth)
-            gpu.state.depth_mask_set(saved_mask)
+        return bind, draw_slots
+
+    def _draw_in_order(self, spans, n_slots, bind, draw_slots, depth_test, max_layers) -> dict:
+        """Slots back to front: runs between groups in one draw each, every cyclic group by
+        depth peeling. Returns the peeling statistics (``last_peel``)."""
+        dummy = self._gpu["dummy_depth"]
+        ubo = bind(0, dummy)
+        start = 0
+        peel = dict(groups=len(spans), layers=0, max_group_layers=0, truncated_groups=0)
+        for a, b in spans:  # a few groups: loop over groups, not cells
+            draw_slots(start, a)
+            layers, truncated = self._draw_group_peeled(a, b, bind, draw_slots, depth_test, max_layers)
+            peel["layers"] += layers
+            peel["max_group_layers"] = max(peel["max_group_layers"], layers)
+            peel["truncated_groups"] += int(truncated)
+            ubo = bind(0, dummy)
+            start = b
+        draw_slots(start, n_slots)
+        del ubo
+        return peel
 
     # ---- opaque depth clip (final renders, viewport) -------------------------------
     def set_depth_clip(self, distance=None):
