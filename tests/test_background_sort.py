@@ -63,7 +63,7 @@ def test_worker_order_equals_the_synchronous_sort(kernel_name, monkeypatch):
     from tetra_convexify.core.visibility.mpvo import mpvo_order
     from tetra_convexify.core.visibility.sortgraph import build_sort_graph
     from tetra_convexify.sample_scenes.gen_blocks import tunnel_keep
-    from tetra_convexify.sample_scenes.gen_grid import voxel_mesh_and_boxes
+    from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
 
     monkeypatch.setenv(native.ENV_KERNEL, kernel_name)
     mesh, conv = voxel_mesh_and_boxes(tunnel_keep(2))

@@ -170,8 +170,9 @@ def test_numpy_pin_is_refused(tmp_path, tool):
         tool.read_requirements(req)
 
 
-def test_missing_dependency_is_reported(tool):
-    # meshio alone is not closed under Requires-Dist: it needs rich.
+def test_missing_dependency_is_reported(tool, blender_zip):
+    # meshio alone is not closed under Requires-Dist: it needs rich (the wheel cache is the
+    # session build's, hence blender_zip)
     meshio = sorted((ROOT / ".cache" / "wheels").glob("meshio-*.whl"))
     assert meshio, "the session build should have cached meshio"
     with pytest.raises(tool.BuildError, match=r"meshio-.*needs 'rich"):
