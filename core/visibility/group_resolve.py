@@ -35,9 +35,9 @@ from ..convexify.result import CUT
 from .sortgraph import IMAGINARY_IMAGINARY, TET_IMAGINARY, SortGraph, face_planes
 
 MAX_ROUNDS = 256     # elimination rounds per view; cells left keep their edges (conservative)
+MIN_WINDOW = 1e-5   # ray windows narrower than this (relative to the mesh) are empty: the
+                    # faces are pushed out by 1e-6 of it, so neighbours overlap in slivers
 WINDOW_CAP = 12     # vertices of a ray window; larger ones are replaced by their bounding box
-OVERLAP_RTOL = 1e-9  # polygons closer than this (relative to their size) count as overlapping
-_CHUNK = 1 << 22     # floats per vectorised pair-test chunk
 
 
 @dataclass(frozen=True, eq=False)
@@ -240,18 +240,6 @@ def graph_face_geometry(graph: SortGraph) -> FaceGeometry | None:
     return geo
 
 
-# ---- the pair test -----------------------------------------------------------------
-def _basis(w: np.ndarray):
-    """(k, 3) unit vectors u, v perpendicular to the unit rows of w."""
-    helper = np.zeros_like(w)
-    x_ok = np.abs(w[:, 0]) < 0.9
-    helper[x_ok, 0] = 1.0
-    helper[~x_ok, 1] = 1.0
-    u = np.cross(w, helper)
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    return u, np.cross(w, u)
-
-
 def _gather(geo: FaceGeometry, p: np.ndarray, k: int) -> np.ndarray:
     """(len(p), k, 3) vertices of polygons p, padded by repeating the last vertex."""
     st = geo.poly_ptr[p]
@@ -260,168 +248,72 @@ def _gather(geo: FaceGeometry, p: np.ndarray, k: int) -> np.ndarray:
     return geo.poly_xyz[idx]
 
 
-def _sat_separated(A: np.ndarray, B: np.ndarray, tol: np.ndarray) -> np.ndarray:
-    """(k,) True where convex 2-D polygons A (k, na, 2) and B (k, nb, 2) are separated by
-    more than tol (k,) along one of their edge normals (padding gives zero edges)."""
-    def normals(P):
-        e = np.roll(P, -1, axis=1) - P
-        return np.stack([-e[..., 1], e[..., 0]], axis=-1)
-
-    ax = np.concatenate([normals(A), normals(B)], axis=1)  # (k, na + nb, 2)
-    ln = np.linalg.norm(ax, axis=2)
-    pa = np.einsum("kad,kpd->kap", ax, A)
-    pb = np.einsum("kad,kpd->kap", ax, B)
-    gap = np.maximum(pb.min(axis=2) - pa.max(axis=2), pa.min(axis=2) - pb.max(axis=2))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        gap = np.where(ln > 0, gap / np.where(ln > 0, ln, 1.0), -np.inf)
-    return (gap > tol[:, None]).any(axis=1)
-
-
-def faces_overlap(geo: FaceGeometry, back: np.ndarray, front: np.ndarray, eye=None, direction=None) -> np.ndarray:
-    """(k,) whether some ray of the view can cross polygon ``front[i]`` and polygon
-    ``back[i]`` (polygon ids; -1 unknown: True). Conservative: True when in doubt
-    (a polygon at or behind the eye, a face seen edge-on, gaps under OVERLAP_RTOL)."""
-    back = np.asarray(back, np.int64)
-    front = np.asarray(front, np.int64)
-    out = np.ones(len(back), bool)
-    known = np.flatnonzero((back >= 0) & (front >= 0))
-    if not len(known):
-        return out
-    cnt = geo.poly_ptr[1:] - geo.poly_ptr[:-1]
-    kk = np.maximum(cnt[back[known]], cnt[front[known]])
-    by = known[np.argsort(kk, kind="stable")]  # similar sizes share a chunk (less padding)
-    kk = np.maximum(cnt[back[by]], cnt[front[by]])
-    i = 0
-    while i < len(by):
-        k = int(kk[min(len(by) - 1, i + 1023)])  # the chunk's largest polygon (sorted)
-        step = max(1, min(len(by) - i, _CHUNK // (8 * k * k)))
-        sel = by[i:i + step]
-        k = int(kk[i + step - 1])
-        out[sel] = ~_separated(geo, back[sel], front[sel], k, eye, direction)
-        i += step
-    return out
-
-
-def _separated(geo, back, front, k, eye, direction):
-    A, B = _gather(geo, back, k), _gather(geo, front, k)
-    if direction is not None:
-        w = np.broadcast_to(np.asarray(direction, float) / np.linalg.norm(direction), (len(back), 3))
-        u, v = _basis(np.ascontiguousarray(w))
-        a2 = np.stack([np.einsum("kpi,ki->kp", A, u), np.einsum("kpi,ki->kp", A, v)], axis=-1)
-        b2 = np.stack([np.einsum("kpi,ki->kp", B, u), np.einsum("kpi,ki->kp", B, v)], axis=-1)
-        doubt = np.zeros(len(back), bool)
-    else:
-        # central projection along the front face's normal turned away from the eye: the
-        # front face lies at depth h > 0, and the cell behind it (with its other faces)
-        # deeper; vertices of a (superset) polygon at or behind the eye leave it in doubt
-        E = np.asarray(eye, float)
-        pl = geo.poly_plane[front]
-        sd = pl[:, :3] @ E + pl[:, 3]
-        w = -np.sign(sd)[:, None] * pl[:, :3]
-        u, v = _basis(w)
-        ra, rb = A - E, B - E
-        da, db = np.einsum("kpi,ki->kp", ra, w), np.einsum("kpi,ki->kp", rb, w)
-        near = 1e-9 * geo.scale
-        doubt = (np.abs(sd) <= near) | (da.min(axis=1) <= near) | (db.min(axis=1) <= near)
-        da, db = np.maximum(da, near), np.maximum(db, near)
-        a2 = np.stack([np.einsum("kpi,ki->kp", ra, u) / da, np.einsum("kpi,ki->kp", ra, v) / da], axis=-1)
-        b2 = np.stack([np.einsum("kpi,ki->kp", rb, u) / db, np.einsum("kpi,ki->kp", rb, v) / db], axis=-1)
-    lo = np.minimum(a2.min(axis=1), b2.min(axis=1))
-    hi = np.maximum(a2.max(axis=1), b2.max(axis=1))
-    tol = OVERLAP_RTOL * np.max(hi - lo, axis=1)
-    box_gap = np.maximum(b2.min(axis=1) - a2.max(axis=1), a2.min(axis=1) - b2.max(axis=1)).max(axis=1)
-    sep = box_gap > tol
-    test = np.flatnonzero(~sep & ~doubt)
-    if len(test):
-        sep[test] = _sat_separated(a2[test], b2[test], tol[test])
-    return sep & ~doubt
-
-
 # ---- exact ray windows ------------------------------------------------------------------
-def view_projection(geo: FaceGeometry, polys: np.ndarray, eye=None, direction=None):
-    """A map of 3-D points to 2-D ray coordinates that is one to one on rays for all of
-    ``polys`` (orthographic: the plane across ``direction``; perspective: a central
-    projection onto a plane in front of the eye that all their vertices lie in front of),
-    or None when no such plane is found (the eye among them)."""
+def _cone_planes(W: np.ndarray, cnt: np.ndarray, eye=None, direction=None):
+    """Half-spaces (k, w, 4) whose intersection is the set of points on the view's rays
+    through the convex polygons W (k, w, 3): planes through the eye (or along the
+    direction) and each edge, kept side n . p + d <= 0. A zero row keeps everything
+    (padding, or an edge seen end-on)."""
+    k, w = W.shape[:2]
+    nxt = np.where(np.arange(w)[None, :] + 1 < cnt[:, None], np.arange(w)[None, :] + 1, 0)
+    Wn = np.take_along_axis(W, nxt[..., None], axis=1)
+    g = W.mean(axis=1, keepdims=True)  # inside the polygon (padding repeats a vertex)
     if direction is not None:
-        w = np.asarray(direction, float)
-        w = w / np.linalg.norm(w)
-        u, v = _basis(w[None])
-        return lambda X: np.stack([X @ u[0], X @ v[0]], axis=-1)
-    E = np.asarray(eye, float)
-    p = polys[polys >= 0]
-    idx = gather_ranges(geo.poly_ptr, np.unique(p))
-    X = geo.poly_xyz[idx] - E
-    if not len(X):
-        return None
-    w = X.mean(axis=0)
-    if not np.linalg.norm(w) > 0:
-        return None
-    w /= np.linalg.norm(w)
-    dmin = float((X @ w).min())
-    dist = np.linalg.norm(X, axis=1)
-    if not dmin > 0.02 * float(dist.max()):  # within a cone narrower than about 177 degrees
-        return None
-    u, v = _basis(w[None])
-    u, v = u[0], v[0]
-
-    def project(Y):
-        R = Y - E
-        d = R @ w
-        return np.stack([(R @ u) / d, (R @ v) / d], axis=-1)
-
-    return project
+        v = np.asarray(direction, float)
+        n = np.cross(Wn - W, np.broadcast_to(v, W.shape))
+        side = np.einsum("kwi,kwi->kw", n, g - W)
+    else:
+        E = np.asarray(eye, float)
+        n = np.cross(W - E, Wn - E)
+        side = np.einsum("kwi,kwi->kw", n, g - E)
+    n = n * -np.sign(side)[..., None]  # the polygon's inside on the kept side
+    d = -np.einsum("kwi,kwi->kw", n, W)
+    return np.concatenate([n, d[..., None]], axis=2)
 
 
-def _signed_area(W, cnt):
-    x, y = W[..., 0], W[..., 1]
-    return 0.5 * (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1)
-
-
-def clip_windows(A: np.ndarray, ca: np.ndarray, B: np.ndarray, cb: np.ndarray, cap: int = WINDOW_CAP):
-    """Intersections of convex 2-D polygons A (k, wa, 2) and B (k, wb, 2), padded by
-    repeating their last vertex (either orientation). Returns (C (k, w, 2), cc (k,), area
-    (k,)); a result with more than ``cap`` vertices is replaced by its bounding box (a
-    superset). Pairs of similar size are clipped together (less padding)."""
+def clip_windows(A: np.ndarray, ca: np.ndarray, B: np.ndarray, cb: np.ndarray, eye=None, direction=None,
+                 cap: int = None):
+    """The part of each convex 3-D polygon A (k, wa, 3) on the view's rays through polygon
+    B (k, wb, 3) (both padded by repeating their last vertex): a polygon in A's plane whose
+    rays are those through both. Returns (C (k, w, 3), cc (k,), area (k,)); results with
+    more than ``cap`` vertices keep A (a superset); width (k,): its area seen along the rays
+over its diameter. Pairs of similar size go together."""
+    cap = WINDOW_CAP if cap is None else cap
     k = len(A)
+    C = np.zeros((k, 1, 3))
+    cc, area = np.zeros(k, np.int64), np.zeros(k)
     parts = [i for i in _by_width(np.maximum(ca, cb)) if len(i)]
-    if len(parts) > 1:
-        res = [_clip_windows(A[i, :int(ca[i].max())], ca[i], B[i, :int(cb[i].max())], cb[i], cap) for i in parts]
-        w = max(r[0].shape[1] for r in res)
-        C = np.zeros((k, w, 2))
-        cc, area = np.zeros(k, np.int64), np.zeros(k)
-        for i, (Ci, ci, ai) in zip(parts, res):  # a few size classes
-            C[i], cc[i], area[i] = _pad(Ci, w), ci, ai
-        return C, cc, area
-    return _clip_windows(A, ca, B, cb, cap)
+    out = []
+    for i in parts:  # a few size classes
+        a_, b_ = A[i, :int(ca[i].max())], B[i, :int(cb[i].max())]
+        pl = _cone_planes(b_, cb[i], eye, direction)
+        P, c = _clip_many(a_.copy(), ca[i].copy(), cb[i].copy(), lambda r, j: (pl[r, j, :3], pl[r, j, 3]))
+        big = c > cap
+        if big.any():
+            P = _pad(P, a_.shape[1])
+            P[big], c = _pad(a_, P.shape[1])[big], np.where(big, ca[i], c)
+            P = P[:, :max(int(c.max()), 1)]
+        # rays through both: the result's area seen along the rays (B edge-on: none)
+        ar = np.where(ray_area(b_, eye, direction) > 0, ray_area(P, eye, direction), 0.0)
+        ar = ar / np.maximum(np.linalg.norm(np.ptp(P, axis=1), axis=1), 1e-300)  # a width
+        out.append((i, P, c, ar))
+    w = max([o[1].shape[1] for o in out] + [1])
+    C = np.zeros((k, w, 3))
+    for i, P, c, ar in out:
+        C[i], cc[i], area[i] = _pad(P, w), c, ar
+    return C, cc, area
 
 
-def _box_windows(P: np.ndarray, cnt: np.ndarray, cap: int):
-    """Windows with more than ``cap`` vertices replaced by their bounding boxes."""
-    big = cnt > cap
-    if big.any():
-        lo, hi = P[big].min(axis=1), P[big].max(axis=1)
-        box = np.stack([lo, np.stack([hi[:, 0], lo[:, 1]], 1), hi, np.stack([lo[:, 0], hi[:, 1]], 1)], axis=1)
-        P = _pad(P, cap)[:, :cap].copy()
-        P[big, :4], P[big, 4:] = box, hi[:, None, :]
-        cnt = np.where(big, 4, cnt)
-    return P[:, :max(int(cnt.max()) if len(cnt) else 1, 1)], cnt
-
-
-def _clip_windows(A, ca, B, cb, cap):
-    k = len(A)
-    orient = np.sign(_signed_area(B, cb))
-
-    def edge(rows, j):  # B's edge j as a half-plane, normal pointing out of B
-        e0 = B[rows, j]
-        e1 = B[rows, np.where(j + 1 < cb[rows], j + 1, 0)]
-        nrm = -np.stack([-(e1 - e0)[:, 1], (e1 - e0)[:, 0]], axis=1) * orient[rows, None]
-        return nrm, -np.einsum("ki,ki->k", nrm, e0)
-
-    P, cnt = _clip_many(A.copy(), ca.copy(), np.where(orient != 0, cb, 0), edge)
-    area = np.where(orient != 0, np.abs(_signed_area(P, cnt)), 0.0)  # B without area: empty
-    P, cnt = _box_windows(P, cnt, cap)  # keep windows small (more rays: conservative)
-    return P, cnt, area
+def ray_area(P: np.ndarray, eye=None, direction=None) -> np.ndarray:
+    """(k,) area of padded planar polygons P (k, w, 3) seen along the view's rays: projected
+    along the direction, or across the ray to the polygon's centre (perspective)."""
+    e1, e2 = P - P[:, :1], np.roll(P, -1, axis=1) - P[:, :1]
+    vec = 0.5 * np.cross(e1, e2).sum(axis=1)
+    if direction is not None:
+        v = np.asarray(direction, float)
+        return np.abs(vec @ (v / np.linalg.norm(v)))
+    r = P.mean(axis=1) - np.asarray(eye, float)
+    return np.abs(np.einsum("ki,ki->k", vec, r)) / np.maximum(np.linalg.norm(r, axis=1), 1e-300)
 
 
 def _pad(W, w):
@@ -430,34 +322,52 @@ def _pad(W, w):
     return np.concatenate([W, np.repeat(W[:, -1:], w - W.shape[1], axis=1)], axis=1)
 
 
-def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo: FaceGeometry, project,
-                           max_rounds: int = MAX_ROUNDS, trace: list | None = None):
+def _cone_axis(W: np.ndarray, eye=None, direction=None):
+    """A bounding cone (or cylinder) of each window's rays: axis (k, 3), cos of the half
+    angle (k,) (perspective) or centre (k, 3) and radius (k,) across the direction."""
+    if direction is not None:
+        v = np.asarray(direction, float)
+        v = v / np.linalg.norm(v)
+        X = W - np.einsum("kwi,i->kw", W, v)[..., None] * v
+        c = X.mean(axis=1)
+        return c, np.linalg.norm(X - c[:, None], axis=2).max(axis=1)
+    U = W - np.asarray(eye, float)
+    U = U / np.maximum(np.linalg.norm(U, axis=2, keepdims=True), 1e-300)
+    ax = U.sum(axis=1)
+    ax = ax / np.maximum(np.linalg.norm(ax, axis=1, keepdims=True), 1e-300)
+    return ax, np.einsum("kwi,ki->kw", U, ax).min(axis=1)
+
+
+def _cones_meet(c1, r1, c2, r2, ortho: bool):
+    """Whether two bounding cones (cylinders) may share a ray (conservative)."""
+    if ortho:
+        return np.linalg.norm(c1 - c2, axis=1) <= r1 + r2 + 1e-12
+    a1, a2 = np.arccos(np.clip(r1, -1, 1)), np.arccos(np.clip(r2, -1, 1))
+    wide = (a1 > 1.4) | (a2 > 1.4)  # wider than about 80 degrees: no test
+    ang = np.arccos(np.clip(np.einsum("ki,ki->k", c1, c2), -1, 1))
+    return wide | (ang <= a1 + a2 + 1e-9)
+
+
+def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo: FaceGeometry, eye=None,
+                           direction=None, max_rounds: int = MAX_ROUNDS, trace: list | None = None):
     """Eliminate the ``imaginary`` (n,) bool nodes from the edges src -> dst (behind -> in
-    front) keeping, per edge, its window: the rays (2-D, ``project``) along which its two
-    cells follow each other. Initially the projection of the interface polygon (ps / pd,
-    -1: every ray); eliminating C turns X -> C -> Y into X -> Y over the intersection of
-    the two windows, dropped where empty: since C is convex, a ray crosses its face to X
-    after its face to Y exactly when it lies in both. Returns (src, dst, cells left)."""
+    front) keeping, per edge, its window: a planar polygon whose view rays are those along
+    which its two cells follow each other. Initially the interface polygon (ps / pd; -1:
+    unknown, the edge is never dropped); eliminating C turns X -> C -> Y into X -> Y with
+    the part of one window on the rays through the other, dropped where empty: since C
+    is convex, a ray crosses its face to X after its face to Y exactly when it crosses
+    both. Works for any eye (also among the cells). Returns (src, dst, cells left)."""
     src, dst = np.asarray(src, np.int64), np.asarray(dst, np.int64)
     pid = np.where(imaginary[dst], pd, ps)  # the interface's polygon (both sides are one)
     touch = imaginary[src] | imaginary[dst]
     real_s, real_d = src[~touch], dst[~touch]
     src, dst, pid = src[touch], dst[touch], pid[touch]
-    # windows: projected polygons; unknown ones cover every ray (a box around all)
     cnt_all = geo.poly_ptr[1:] - geo.poly_ptr[:-1]
     w = int(cnt_all[pid[pid >= 0]].max()) if (pid >= 0).any() else 3
-    W = project(_gather(geo, np.maximum(pid, 0), w)) if len(pid) else np.zeros((0, w, 2))
-    Wc = np.where(pid >= 0, cnt_all[np.maximum(pid, 0)], 4)
-    if (pid < 0).any():
-        known = W[pid >= 0].reshape(-1, 2)
-        lo = known.min(axis=0) - 1e6 if len(known) else np.full(2, -1e12)
-        hi = known.max(axis=0) + 1e6 if len(known) else np.full(2, 1e12)
-        box = np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
-        W = _pad(W, 4)
-        W[pid < 0] = _pad(box[None], W.shape[1])[0]
-    W, Wc = _box_windows(W, Wc, WINDOW_CAP)
-    span = float(np.ptp(W.reshape(-1, 2), axis=0).max()) if len(W) else 1.0
-    min_area = (1e-9 * span) ** 2
+    W = _gather(geo, np.maximum(pid, 0), w) if len(pid) else np.zeros((0, w, 3))
+    Wc = np.where(pid >= 0, cnt_all[np.maximum(pid, 0)], 0)  # 0: unknown, every ray
+    min_width = MIN_WINDOW * geo.scale  # thinner: the faces' tolerance, not rays
+    ortho = direction is not None
     alive = imaginary.copy()
     ids = np.arange(n, dtype=np.int64)
     for _ in range(max_rounds):
@@ -477,21 +387,31 @@ def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo:
         e_in = np.flatnonzero(sel[dst])
         e_out = np.flatnonzero(sel[src])
         i, j = _pair_join(dst[e_in], src[e_out])
-        a, c = e_in[i], e_out[j]
-        keep = src[a] != dst[c]
-        a, c = a[keep], c[keep]
-        lo_in, hi_in = W[e_in].min(axis=1), W[e_in].max(axis=1)  # window boxes: a cheap first test
-        lo_out, hi_out = W[e_out].min(axis=1), W[e_out].max(axis=1)
-        ia, ic = i[keep], j[keep]
-        meet = np.all((lo_in[ia] <= hi_out[ic]) & (lo_out[ic] <= hi_in[ia]), axis=1)
-        a, c = a[meet], c[meet]
-        new_s, new_d = src[a], dst[c]
-        NW, nc, area = clip_windows(W[a], Wc[a], W[c], Wc[c])
-        ok = area > min_area
-        new_s, new_d, NW, nc = new_s[ok], new_d[ok], NW[ok], nc[ok]
+        keep = src[e_in[i]] != dst[e_out[j]]  # no ray crosses a convex cell twice
+        i, j = i[keep], j[keep]
+        ci, ri = _cone_axis(W[e_in], eye, direction)  # bounding cones: a cheap first test
+        co, ro = _cone_axis(W[e_out], eye, direction)
+        unk = (Wc[e_in][i] == 0) | (Wc[e_out][j] == 0)
+        meet = unk | _cones_meet(ci[i], ri[i], co[j], ro[j], ortho)
+        a, c = e_in[i[meet]], e_out[j[meet]]
+        # the new window: one known window cut to the other's rays (unknown: the other)
+        ua, uc = Wc[a] == 0, Wc[c] == 0
+        NW = np.zeros((len(a), max(W.shape[1], 1), 3))
+        nc = np.zeros(len(a), np.int64)
+        ok = np.ones(len(a), bool)
+        kn = ~ua & ~uc
+        if kn.any():
+            X, xc, ar = clip_windows(W[a[kn]], Wc[a[kn]], W[c[kn]], Wc[c[kn]], eye, direction)
+            width = max(NW.shape[1], X.shape[1])
+            NW = _pad(NW, width)
+            NW[kn], nc[kn], ok[kn] = _pad(X, width), xc, ar > min_width
+        NW[ua & ~uc], nc[ua & ~uc] = _pad(W[c[ua & ~uc]], NW.shape[1]), Wc[c[ua & ~uc]]
+        only_a = ~ua & uc
+        NW[only_a], nc[only_a] = _pad(W[a[only_a]], NW.shape[1]), Wc[a[only_a]]
         if trace is not None:
-            trace.append(dict(cells=int(sel.sum()), pairs=len(a), kept=int(ok.sum()), edges=len(src),
-                              width=int(W.shape[1])))
+            trace.append(dict(cells=int(sel.sum()), pairs=int(len(i)), tested=int(len(a)), kept=int(ok.sum()),
+                              edges=len(src), width=int(W.shape[1])))
+        new_s, new_d, NW, nc = src[a][ok], dst[c][ok], NW[ok], nc[ok]
         rest = ~(sel[src] | sel[dst])
         fin = ~(alive[new_s] & ~sel[new_s]) & ~(alive[new_d] & ~sel[new_d])  # both ends real now
         real_s, real_d = np.r_[real_s, new_s[fin]], np.r_[real_d, new_d[fin]]
@@ -506,57 +426,6 @@ def eliminate_with_windows(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo:
     left = np.zeros(n, bool)
     left[src[alive[src]]] = left[dst[alive[dst]]] = True
     return np.r_[real_s, src], np.r_[real_d, dst], int(left.sum())
-
-
-# ---- elimination by face pairs (fallback: the eye among the faces) --------------------
-def _dedupe(src, dst, ps, pd):
-    if len(src) < 2:
-        return src, dst, ps, pd
-    o = np.lexsort((pd, ps, dst, src))
-    src, dst, ps, pd = src[o], dst[o], ps[o], pd[o]
-    new = np.r_[True, (src[1:] != src[:-1]) | (dst[1:] != dst[:-1]) | (ps[1:] != ps[:-1]) | (pd[1:] != pd[:-1])]
-    return src[new], dst[new], ps[new], pd[new]
-
-
-def eliminate_imaginary(n: int, imaginary: np.ndarray, src, dst, ps, pd, geo: FaceGeometry, eye=None,
-                        direction=None, max_rounds: int = MAX_ROUNDS):
-    """Eliminate the ``imaginary`` (n,) bool nodes from the edges src -> dst (behind ->
-    in front; ps/pd the polygon on each end). Returns the remaining edges (src, dst, ps,
-    pd) and the number of imaginary nodes that kept their edges (rounds ran out)."""
-    alive = imaginary.copy()
-    norm = lambda s_, d_, a_, b_: _dedupe(s_, d_, np.where(imaginary[s_], a_, -1), np.where(imaginary[d_], b_, -1))
-    src, dst, ps, pd = norm(src, dst, ps, pd)
-    ids = np.arange(n, dtype=np.int64)
-    for _ in range(max_rounds):
-        touched = alive[src] | alive[dst]
-        live = np.zeros(n, bool)
-        live[src[touched]] = live[dst[touched]] = True
-        alive &= live  # cells without edges are done
-        if not alive.any():
-            break
-        indeg = np.bincount(dst, minlength=n).astype(np.int64)
-        outdeg = np.bincount(src, minlength=n).astype(np.int64)
-        key = indeg * outdeg * n + ids  # fewest new pairs first, unique
-        both = alive[src] & alive[dst]
-        nb = np.full(n, np.iinfo(np.int64).max)
-        np.minimum.at(nb, src[both], key[dst[both]])
-        np.minimum.at(nb, dst[both], key[src[both]])
-        sel = alive & (key < nb)  # an independent set: no two selected cells share an edge
-        e_in = np.flatnonzero(sel[dst])
-        e_out = np.flatnonzero(sel[src])
-        i, j = _pair_join(dst[e_in], src[e_out])
-        a, c = e_in[i], e_out[j]
-        keep = src[a] != dst[c]  # X -> C -> X: no ray crosses a convex cell X twice
-        a, c = a[keep], c[keep]
-        ok = faces_overlap(geo, pd[a], ps[c], eye, direction)
-        a, c = a[ok], c[ok]
-        rest = ~(sel[src] | sel[dst])
-        src, dst, ps, pd = norm(np.r_[src[rest], src[a]], np.r_[dst[rest], dst[c]],
-                                np.r_[ps[rest], ps[a]], np.r_[pd[rest], pd[c]])
-        alive[sel] = False
-    left = np.zeros(n, bool)
-    left[src[alive[src]]] = left[dst[alive[dst]]] = True
-    return src, dst, ps, pd, int(left.sum())
 
 
 def resolve_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: list, eye=None, direction=None):
@@ -599,11 +468,7 @@ def resolve_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups
     ps = np.where(fwd, geo.if_poly[e, 0], geo.if_poly[e, 1])
     pd = np.where(fwd, geo.if_poly[e, 1], geo.if_poly[e, 0])
     k = len(nodes)
-    project = view_projection(geo, np.r_[ps, pd], eye, direction)
-    if project is not None:
-        src, dst, _ = eliminate_with_windows(k, nodes >= m, src, dst, ps, pd, geo, project)
-    else:
-        src, dst, _, _, _ = eliminate_imaginary(k, nodes >= m, src, dst, ps, pd, geo, eye, direction)
+    src, dst, _ = eliminate_with_windows(k, nodes >= m, src, dst, ps, pd, geo, eye, direction)
     labels, levels = condensation_order(k, src, dst)
     rank = np.empty(int(labels.max()) + 1 if k else 0, np.int64)
     flat = np.concatenate(levels) if levels else np.zeros(0, np.int64)
