@@ -41,6 +41,7 @@ from tetra_convexify.core.convexify.result import Convexification  # noqa: E402
 from tetra_convexify.core.graph import strongly_connected_components  # noqa: E402
 from tetra_convexify.core.mesh.readers import read_mesh  # noqa: E402
 from tetra_convexify.core.visibility.mpvo import mpvo_order, oriented_edges  # noqa: E402
+from tetra_convexify.core.visibility.order_check import check_order  # noqa: E402
 from tetra_convexify.core.visibility.sortgraph import build_sort_graph  # noqa: E402
 from tetra_convexify.sample_scenes.generators import SAMPLES, make_sample  # noqa: E402
 
@@ -141,11 +142,17 @@ def cell_table(mesh, conv, graph, group, edges, top: int):
     return rows, shrink
 
 
-def measure(label, mesh, conv, views, top):
+def random_directions(n: int, seed: int = 2) -> np.ndarray:
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def measure(label, mesh, conv, views, top, check=0):
     graph = build_sort_graph(mesh, conv)
     m = mesh.n_tets
     raw_t, srt_t, raw_sz, raw_im, srt_sz, raw_share, srt_share = [], [], [], [], [], [], []
     tet_cycle, worst = 1, None
+    viol, cyc_pairs, pairs = [], [], []
     for v in views:
         kw = view_kw(v)
         t = time.perf_counter()
@@ -163,6 +170,11 @@ def measure(label, mesh, conv, views, top):
         raw_share.append(sum(gt[i] for i in with_tets) / m)
         if big is not None and (worst is None or gt[big] > worst[0]):
             worst = (gt[big], v, groups[big], edges)
+        if check:  # the independent ray-cast checker on the sorted order (groups counted too)
+            c = check_order(mesh, res.order, groups=res.groups, resolution=check, **kw)
+            viol.append(c.violations)
+            cyc_pairs.append(c.cyclic_pairs)
+            pairs.append(c.pairs)
         sz = [len(g) for g in res.groups]
         srt_sz.append(max(sz) if sz else 0)
         srt_share.append(sum(sz) / m)
@@ -177,6 +189,9 @@ def measure(label, mesh, conv, views, top):
                       "sort_s_median": med(srt_t)},
            "sort_ratio_sorted_over_raw": med(srt_t) / max(med(raw_t), 1e-12),
            "tets_only_largest_cycle": tet_cycle}
+    if check:
+        out["check"] = {"resolution": check, "violations": int(sum(viol)), "views_with_violations": int(np.sum(np.array(viol) > 0)),
+                        "pairs_checked": int(sum(pairs)), "cyclic_pairs_exempt": int(sum(cyc_pairs))}
     if worst is not None:
         rows, shrink = cell_table(mesh, conv, graph, worst[2], worst[3], top)
         out["worst_view"] = [worst[1][0], [round(float(x), 4) for x in worst[1][1]]]
@@ -210,6 +225,9 @@ def main(argv=None):
     ap.add_argument("--eyes", type=int, default=0, help="random perspective eyes besides the 26 directions")
     ap.add_argument("--no-cube", action="store_true", help="leave out the 26 cube directions")
     ap.add_argument("--cube-views", type=int, default=26, help="only the first N of the 26 directions")
+    ap.add_argument("--dirs", type=int, default=0, help="random orthographic directions besides the others")
+    ap.add_argument("--check", type=int, default=0, metavar="RES",
+                    help="also count order violations with the ray checker at RES x RES rays per view")
     ap.add_argument("--top", type=int, default=5)
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args(argv)
@@ -227,10 +245,13 @@ def main(argv=None):
         conv_s = time.perf_counter() - t
         views = [] if a.no_cube else [("dir", d) for d in cube_directions()[:a.cube_views]]
         views += [("eye", e) for e in random_eyes(mesh, a.eyes)]
-        r = measure(label, mesh, conv, views, a.top)
+        views += [("dir", d) for d in random_directions(a.dirs)]
+        r = measure(label, mesh, conv, views, a.top, a.check)
         r["convexify_or_cache_s"] = round(conv_s, 2)
         results.append(r)
         print(fmt_row(r), flush=True)
+        if "check" in r:
+            print(f"|   {r['mesh']} ray check: {r['check']}", flush=True)
     for r in results:
         if "worst_cells" in r:
             print(f"\n{r['mesh']}: largest raw group in view {r['worst_view']}; its imaginary cells of highest degree:")
