@@ -2,27 +2,29 @@
 
 MPVO over tets + imaginary cells orders a cell B behind a face of a convex imaginary cell C
 before every cell F in front of any other face of C: "all behind before all in front". A
-ray from the eye only needs B before F when it crosses both faces, i.e. when the two faces'
-projections from the eye overlap. Chained over many large imaginary cells, the transitive
-relation closes cycles that no ray sees, and the strongly connected groups can hold most of
-a mesh although its tets have no cycle.
+ray from the eye only needs B before F when it crosses both faces. Chained over many large
+imaginary cells, the transitive relation closes cycles that no ray sees, and the strongly
+connected groups can hold most of a mesh although its tets have no cycle.
 
 Per view, for the groups that contain imaginary cells (never drawn), this module eliminates
-the imaginary cells from the group's graph: edges X -> C -> Y become X -> Y only where the
-face of C shared with X (behind) and the face shared with Y (in front) overlap on screen.
-Every edge keeps the polygon on each of its ends (the face it leaves and the face it
-enters), so eliminating a neighbour later tests that neighbour's own faces; any ray's chain
-of cells survives elimination, so the reduced graph keeps every constraint a ray imposes
-(a superset: polygons are whole faces and boundary triangles, the pairwise test ignores
-longer chains). Imaginary cells are eliminated in rounds, each an independent set of cells
-with locally the fewest in x out pairs, all pair tests of a round vectorised. What still
-cycles among the real cells afterwards is returned as (smaller) groups for the exact
-per-pixel fallback; everything else of the group gets a topological order in place.
+the imaginary cells from the group's graph. Every edge carries a ray window: a planar
+convex polygon whose view rays (from the eye, or along the direction) are the rays along
+which the edge's two cells follow each other; at first the interface polygon itself.
+Eliminating C turns X -> C -> Y into X -> Y with the part of one window on the rays through
+the other (a clip by the planes through the eye and the other window's edges), dropped where
+no ray is left: since C is convex, a ray crosses C's face to X after its face to Y exactly
+when it crosses both. Every ray's chain of cells survives, so the reduced graph keeps
+every constraint a ray imposes; supersets are used where in doubt (unknown polygons cover
+every ray, windows past WINDOW_CAP vertices keep the larger polygon), and windows thinner
+than MIN_WINDOW count as empty. Cells are eliminated in rounds, each an independent set
+of cells with locally the fewest in x out pairs, all clips of a round vectorised. What
+still cycles among the real cells afterwards is returned as (smaller) groups for the exact
+per-pixel fallback; the rest of each group gets a topological order in place.
 
-Polygons (``FaceGeometry``): the mesh's boundary triangles (a tet-imaginary contact is
-crossed inside its triangle) and the imaginary cells' faces (a cut between two cells inside
-each cell's face that lists the other as a part). Unknown polygons (extra interfaces, faces
-not found) count as overlapping everything: conservative.
+Polygons (``FaceGeometry``, built once per graph on first use): per tet-imaginary contact
+its boundary triangle clipped to the imaginary cell, per cut the first cell's face that
+lists the second as a part, clipped to the second cell: where a ray can cross from one
+cell into the other.
 """
 from __future__ import annotations
 
@@ -37,7 +39,7 @@ from .sortgraph import IMAGINARY_IMAGINARY, TET_IMAGINARY, SortGraph, face_plane
 MAX_ROUNDS = 256     # elimination rounds per view; cells left keep their edges (conservative)
 MIN_WINDOW = 1e-5   # ray windows narrower than this (relative to the mesh) are empty: the
                     # faces are pushed out by 1e-6 of it, so neighbours overlap in slivers
-WINDOW_CAP = 12     # vertices of a ray window; larger ones are replaced by their bounding box
+WINDOW_CAP = 12     # vertices of a ray window; a larger clip result keeps the uncut window
 
 
 @dataclass(frozen=True, eq=False)
