@@ -224,6 +224,33 @@ def face_geometry(mesh, conv, graph: SortGraph) -> FaceGeometry:
                 base = sum(len(x) for x in counts)
                 polys.append(Q), counts.append(c), planes.append(pl[idx])
                 if_poly[ii[found[idx]], 0] = if_poly[ii[found[idx]], 1] = base + np.arange(len(idx))
+        # no unique face (rounding split it, or none lists the other): the cut plane's
+        # section of both cells, from a square around the first cell clipped to each
+        miss = np.setdiff1d(np.arange(len(cp)), found)
+        if len(miss):
+            pl = np.asarray(conv.cut_planes, np.float64).reshape(-1, 4)[miss]
+            pl = pl / np.linalg.norm(pl[:, :3], axis=1, keepdims=True)
+            voff = np.asarray(conv.cell_vert_offsets, np.int64)
+            c0 = cp[miss, 0]
+            vid = gather_ranges(voff, c0)
+            owner = np.repeat(np.arange(len(miss)), voff[c0 + 1] - voff[c0])
+            lo = np.full((len(miss), 3), np.inf)
+            hi = np.full((len(miss), 3), -np.inf)
+            np.minimum.at(lo, owner, verts[vid])
+            np.maximum.at(hi, owner, verts[vid])
+            ctr, rad = (lo + hi) / 2, np.linalg.norm(hi - lo, axis=1) + eps
+            ctr = ctr - (np.einsum("ki,ki->k", ctr, pl[:, :3]) + pl[:, 3])[:, None] * pl[:, :3]
+            hu = np.where(np.abs(pl[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+            u = np.cross(pl[:, :3], hu)
+            u /= np.linalg.norm(u, axis=1, keepdims=True)
+            v = np.cross(pl[:, :3], u)
+            sq = ctr[:, None] + rad[:, None, None] * np.stack([u + v, v - u, -u - v, u - v], axis=1)
+            for idx, Q, c in clip_to_cells(sq, np.full(len(miss), 4), c0, conv, eps):
+                blocks = clip_to_cells(Q, c, cp[miss[idx], 1], conv, eps)
+                for jdx, R, rc in blocks:
+                    base = sum(len(x) for x in counts)
+                    polys.append(R), counts.append(rc), planes.append(pl[idx[jdx]])
+                    if_poly[ii[miss[idx[jdx]]], 0] = if_poly[ii[miss[idx[jdx]]], 1] = base + np.arange(len(jdx))
     xyz = [Pk[np.arange(Pk.shape[1])[None, :] < ck[:, None]] for Pk, ck in zip(polys, counts)]  # a few blocks
     counts = np.concatenate(counts) if counts else np.zeros(0, np.int64)
     poly_ptr = np.zeros(len(counts) + 1, np.int64)
