@@ -11,9 +11,10 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.core.optics.transfer import TransferFunction
 from tetra_convexify.core.visibility.mpvo import oriented_edges
-from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
+from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh, voxel_mesh_and_boxes
 from tetra_convexify.sample_scenes.generators import make_oring_seam
 
 
@@ -101,3 +102,25 @@ def srgb_decode(v):
 def srgb_encode(v):
     v = np.asarray(v, float)
     return np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
+
+
+# ---- final renders: a small box volume and an opaque quad cutting it ------------------------
+def block_mesh():
+    """A 4 x 3 x 2 voxel box (convex: MPVO-NC is exact) with a smooth field f in [0, 1]."""
+    m = make_voxel_mesh(np.ones((4, 3, 2), bool))  # a convex box: MPVO-NC is exact
+    pts = 0.5 * m.points
+    c = pts - pts.mean(0)
+    f = 0.5 + 0.35 * np.sin(1.7 * c[:, 0] + 0.4) * np.cos(1.1 * c[:, 1]) + 0.25 * c[:, 2]
+    return TetMesh(pts, m.tets, {"f": np.clip(f, 0, 1)})
+
+
+def quad_distance(cam, quad):
+    """(H, W) distance along each pixel ray to the quad centre +- u +- v (inf: missed)."""
+    c, u, v = (np.array(quad[k], float) for k in ("centre", "u", "v"))
+    n = np.cross(u, v)
+    o, d = cam.rays()
+    t = ((c - o) @ n) / (d @ n)
+    hit = o + t[:, None] * d - c
+    a, b = np.linalg.lstsq(np.column_stack([u, v]), hit.T, rcond=None)[0]  # hit = a u + b v
+    inside = (t > 0) & (np.abs(a) <= 1) & (np.abs(b) <= 1)
+    return np.where(inside, t, np.inf).reshape(cam.height, cam.width)

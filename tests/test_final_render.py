@@ -22,7 +22,8 @@ from tetra_convexify.core.image_io import read_image
 from tetra_convexify.core.mesh.tetmesh import TetMesh
 from tetra_convexify.core.optics.lighting import Light
 from tetra_convexify.core.optics.transfer import TransferFunction
-from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
+
+from helpers import block_mesh, quad_distance
 
 pytestmark = pytest.mark.blender
 
@@ -150,14 +151,6 @@ report({"out_settings": out_settings, "tf": tfs, "cam_matrix": cams, "matrix": [
 '''
 
 
-def block_mesh():
-    m = make_voxel_mesh(np.ones((4, 3, 2), bool))  # a convex box: MPVO-NC is exact
-    pts = 0.5 * m.points
-    c = pts - pts.mean(0)
-    f = 0.5 + 0.35 * np.sin(1.7 * c[:, 0] + 0.4) * np.cos(1.1 * c[:, 1]) + 0.25 * c[:, 2]
-    return TetMesh(pts, m.tets, {"f": np.clip(f, 0, 1)})
-
-
 def world(mesh, matrix):
     m = np.asarray(matrix, float)
     return TetMesh(mesh.points @ m[:3, :3].T + m[:3, 3], mesh.tets, mesh.point_data)
@@ -186,18 +179,6 @@ def reference(mesh, cfg, res, frame=1, quad=None):
     clip = None if quad is None else quad_distance(cam, quad)
     ref = render_exact(world(mesh, res["matrix"]), cam, tf, light=Light(), field="f", clip_distance=clip)
     return ref, cam, clip
-
-
-def quad_distance(cam, quad):
-    """(H, W) distance along each pixel ray to the quad centre +- u +- v (inf: missed)."""
-    c, u, v = (np.array(quad[k], float) for k in ("centre", "u", "v"))
-    n = np.cross(u, v)
-    o, d = cam.rays()
-    t = ((c - o) @ n) / (d @ n)
-    hit = o + t[:, None] * d - c
-    a, b = np.linalg.lstsq(np.column_stack([u, v]), hit.T, rcond=None)[0]  # hit = a u + b v
-    inside = (t > 0) & (np.abs(a) <= 1) & (np.abs(b) <= 1)
-    return np.where(inside, t, np.inf).reshape(cam.height, cam.width)
 
 
 def p99(a, b):

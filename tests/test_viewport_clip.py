@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_final_render import block_mesh, quad_distance
+from helpers import block_mesh, quad_distance
 from tetra_convexify.core.camera import Camera
 from tetra_convexify.core.cpu_render.reference_render import render_exact
 from tetra_convexify.core.optics.preintegrate import default_ref_length, preintegrate
