@@ -76,69 +76,45 @@ def scene_camera(scene, width: int, height: int):
 
 
 # ---------------------------------------------------------------------------- drawing
-def _object_view(ob, camera):
-    """(eye-or-direction sort call result, light dict in world space) for ``camera``."""
-    from .volume_source import object_light, object_sort
-
-    m = np.array(ob.matrix_world, dtype=np.float64)
-    inv = np.linalg.inv(m)
-    if camera.orthographic:
-        d = inv[:3, :3] @ np.asarray(camera.forward, float)
-        res = object_sort(ob, direction=d / np.linalg.norm(d))
-    else:
-        res = object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3])
-    light = object_light(ob)
-    if not light["headlight"]:
-        d = m[:3, :3] @ np.asarray(light["direction"], float)
-        light["direction"] = tuple(d / np.linalg.norm(d))
-    return res, light, m
-
-
 def render_volume_gpu(ob, camera, depth=None) -> np.ndarray:
     """(H, W, 4) premultiplied linear RGBA of one object's volume, GPU offscreen (needs an
     active GPU context), each ray ended at ``depth`` (H, W view-axis depth, inf: none)."""
     from ..gpu_draw.offscreen import render_offscreen
     from ..gpu_draw.renderer import VolumeRenderer
-    from .volume_source import object_field, object_table
+    from .volume_source import display_mesh, object_camera_sort, object_field, object_table, object_world_light
 
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)  # a series shows its current step
     field = object_field(ob, mesh)
-    res, light, m = _object_view(ob, camera)
-    key = (ob.data.session_uid, int(ob.data.get(storage.VERSION_KEY, 0)), field)
+    cells = bool(ob.tetra.interpolate_cells)
+    res, m = object_camera_sort(ob, camera)
+    key = (ob.data.session_uid, int(ob.data.get(storage.VERSION_KEY, 0)), field, id(mesh), cells)
     cached = _state["renderers"].get(ob.name)
     table = object_table(ob)
     if cached is None or cached[0] != key:
         r = VolumeRenderer()
-        r.set_mesh(mesh, field)
+        r.set_mesh(mesh, field, interpolate_cells=cells)
         cached = [key, r, None]
         _state["renderers"][ob.name] = cached
     r = cached[1]
     if cached[2] is not table:
         r.set_tables(table)
         cached[2] = table
-    return render_offscreen(mesh, camera, table, res.order, res.group_spans, light=light, renderer=r,
-                            model_matrix=m, clip_depth=depth)
+    return render_offscreen(mesh, camera, table, res.order, res.group_spans, light=object_world_light(ob, m),
+                            renderer=r, model_matrix=m, clip_depth=depth, interpolate_cells=cells)
 
 
 def render_volume_cpu(ob, camera, depth=None) -> np.ndarray:
     """The same image with the exact CPU reference renderer (no GPU needed; slow)."""
     from ..core.cpu_render.reference_render import render_exact
-    from ..core.optics.lighting import Light
     from .render_op import world_mesh
-    from .tf_ops import object_transfer_function
-    from .volume_source import object_field, object_light
+    from .volume_source import display_mesh, object_field, object_transfer_function, object_world_light
 
-    mesh = storage.load_mesh(ob.data)
+    mesh = display_mesh(ob)
     m = np.array(ob.matrix_world, dtype=np.float64)
-    lt = object_light(ob)
-    direction = None
-    if not lt["headlight"]:
-        d = m[:3, :3] @ np.asarray(lt["direction"], float)
-        direction = tuple(d / np.linalg.norm(d))
-    light = Light(lt["ambient"], lt["diffuse"], lt["specular"], lt["exponent"], direction, lt["weight"])
     clip = None if depth is None else camera.ray_distance(np.where(np.isfinite(depth), depth, np.inf))
-    return render_exact(world_mesh(mesh, m), camera, object_transfer_function(ob), light=light,
-                        field=object_field(ob, mesh), clip_distance=clip)
+    return render_exact(world_mesh(mesh, m), camera, object_transfer_function(ob), light=object_world_light(ob, m),
+                        field=object_field(ob, mesh), clip_distance=clip,
+                        interpolate_cells=bool(ob.tetra.interpolate_cells))
 
 
 def composite_volumes(scene, combined, depth, camera, engine: str = "auto"):

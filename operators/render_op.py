@@ -40,16 +40,10 @@ def world_mesh(mesh, matrix):
 def render_object(ob, camera):
     """(H, W, 4) premultiplied linear RGBA of the object's volume seen by ``camera``."""
     from ..gpu_draw.offscreen import render_offscreen
-    from .volume_source import display_mesh, object_field, object_sort, object_table, object_world_light
+    from .volume_source import display_mesh, object_camera_sort, object_field, object_table, object_world_light
 
     mesh = display_mesh(ob)
-    m = np.array(ob.matrix_world, dtype=np.float64)
-    inv = np.linalg.inv(m)
-    if camera.orthographic:
-        d = inv[:3, :3] @ np.asarray(camera.forward, float)
-        res = object_sort(ob, direction=d / np.linalg.norm(d))
-    else:
-        res = object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3])
+    res, m = object_camera_sort(ob, camera)
     light = object_world_light(ob, m)
     return render_offscreen(world_mesh(mesh, m), camera, object_table(ob), res.order, res.group_spans,
                             light=light, field=object_field(ob, mesh), interpolate_cells=bool(ob.tetra.interpolate_cells))

@@ -7,27 +7,16 @@ version changes.
 """
 from __future__ import annotations
 
-import io
 
 import numpy as np
 
 from ..core.mesh.tetmesh import TetMesh
+from ..core.mesh.blobs import pack_arrays, unpack_arrays
 
 MESH_KEY = "tetra_mesh_npz"
 CONV_KEY = "tetra_conv_npz"
 VERSION_KEY = "tetra_version"
 _cache: dict = {}
-
-
-def _pack(arrays: dict) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
-def _unpack(blob) -> dict:
-    with np.load(io.BytesIO(bytes(blob)), allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
 
 
 def mesh_to_arrays(mesh: TetMesh) -> dict:
@@ -58,7 +47,7 @@ def _bump(me):
 
 def store_mesh(me, mesh: TetMesh):
     """Store the tet mesh on a bpy Mesh datablock; drops any older convexification."""
-    me[MESH_KEY] = _pack(mesh_to_arrays(mesh))
+    me[MESH_KEY] = pack_arrays(mesh_to_arrays(mesh))
     if CONV_KEY in me:
         del me[CONV_KEY]
     _bump(me)
@@ -107,11 +96,11 @@ def _cached(me, what, build):
 def load_mesh(me) -> TetMesh | None:
     if not has_mesh(me):
         return None
-    return _cached(me, "mesh", lambda: mesh_from_arrays(_unpack(me[MESH_KEY])))
+    return _cached(me, "mesh", lambda: mesh_from_arrays(unpack_arrays(me[MESH_KEY])))
 
 
 def store_convexification(me, conv):
-    me[CONV_KEY] = _pack(conv.to_arrays())
+    me[CONV_KEY] = pack_arrays(conv.to_arrays())
     _bump(me)
 
 
@@ -120,7 +109,7 @@ def load_convexification(me):
         return None
     from ..core.convexify.result import Convexification
 
-    return _cached(me, "conv", lambda: Convexification.from_arrays(_unpack(me[CONV_KEY])))
+    return _cached(me, "conv", lambda: Convexification.from_arrays(unpack_arrays(me[CONV_KEY])))
 
 
 def cached(me, what, build):

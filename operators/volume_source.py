@@ -42,6 +42,17 @@ def object_light(ob):
                  weight=None if s.spec_weight_auto else float(s.spec_weight))
 
 
+def object_camera_sort(ob, camera):
+    """(SortResult, matrix_world): the object's order for a world-space core.camera.Camera
+    (the sort runs in object space)."""
+    m = np.array(ob.matrix_world, dtype=np.float64)
+    inv = np.linalg.inv(m)
+    if camera.orthographic:
+        d = inv[:3, :3] @ np.asarray(camera.forward, float)
+        return object_sort(ob, direction=d / np.linalg.norm(d)), m
+    return object_sort(ob, eye=(inv @ np.append(camera.eye, 1.0))[:3]), m
+
+
 def object_world_light(ob, matrix_world):
     """``object_light`` with a fixed light's direction turned into world space (what the
     renderers take)."""

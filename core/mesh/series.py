@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import MeshError
 from .readers import SUPPORTED_EXTENSIONS, read_mesh
 from .tetmesh import TetMesh
+from .blobs import pack_arrays, unpack_arrays
 
 SERIES_EXTENSIONS = (".pvd", ".series")
 _NUMBERED = re.compile(r"^(?P<prefix>.*?)(?P<num>\d+)$")
@@ -376,21 +377,6 @@ def frame_to_step(frame: float, n_steps: int, start: int = 1, frame_step: float 
 
 # ---- packing (a self-contained copy: one geometry per distinct mesh, fields per step) ----
 
-def _npz(arrays: dict) -> bytes:
-    import io
-
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
-def _unnpz(blob) -> dict:
-    import io
-
-    with np.load(io.BytesIO(bytes(blob)), allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
-
-
 def series_meta(series: Series) -> str:
     """JSON text describing the steps (times and files) of ``series``."""
     return json.dumps({"source": series.source, "steps": [{"time": s.time, "file": str(s.path)} for s in series.steps]})
@@ -421,14 +407,14 @@ def iter_packed(series: Series, progress=None, cancel=None):
         key = series.geometry_key(i)
         if key not in seen:
             seen.add(key)
-            yield "geometry", key, _npz({"points": m.points, "tets": m.tets, "cell_ids": m.cell_ids,
+            yield "geometry", key, pack_arrays({"points": m.points, "tets": m.tets, "cell_ids": m.cell_ids,
                                          "meta": np.array([m.reoriented, m.dropped], dtype=np.int64)})
         arrays = {"geometry": np.array(key)}
         for kind, data in (("p", m.point_data), ("c", m.cell_data)):
             arrays[f"{kind}_names"] = np.array(list(data), dtype=str)
             for k, v in enumerate(data.values()):
                 arrays[f"{kind}_{k}"] = v
-        yield "step", i, _npz(arrays)
+        yield "step", i, pack_arrays(arrays)
         if progress is not None:
             progress(i + 1, n)
 
@@ -441,11 +427,11 @@ def packed_series(meta: str, geometry: dict, steps, cache_steps: int = 2) -> Ser
     decoded: dict = {}
 
     def load(step: Step) -> TetMesh:
-        d = _unnpz(steps[step.index])
+        d = unpack_arrays(steps[step.index])
         key = str(d["geometry"])
         geo = decoded.get(key)
         if geo is None:
-            g = _unnpz(geometry[key])
+            g = unpack_arrays(geometry[key])
             geo = decoded[key] = TetMesh(g["points"], g["tets"], cell_ids=g["cell_ids"], reoriented=int(g["meta"][0]),
                                          dropped=int(g["meta"][1]), source=str(step.path))
         fields = {kind: {str(nm): d[f"{kind}_{k}"] for k, nm in enumerate(d[f"{kind}_names"])} for kind in ("p", "c")}
