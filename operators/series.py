@@ -5,6 +5,7 @@ operators/series_state.py.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import bpy
 from bpy.app.handlers import persistent

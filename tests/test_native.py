@@ -78,7 +78,8 @@ def test_orders_of_both_kernels_pass_the_checker_with_the_same_groups(name, monk
             b, f = behind[tt], front[tt]
             free = (gid[b] < 0) | (gid[b] != gid[f])
             assert np.all(pos[b][free] < pos[f][free]), (k, view)
-            chk = check_order(mesh, res.order, groups=res.groups, resolution=32, **view)
+            # groups are drawn per pixel; genuine ones (gears, pinwheel) need no order inside
+            chk = check_order(mesh, res.order, groups=res.groups, resolution=32, inside_groups=False, **view)
             assert chk.violations == 0, (k, name, view, chk.examples)
             got[k] = (res.levels, sorted(tuple(sorted(x.tolist())) for x in res.groups))
         assert got["native"] == got["numpy"], (name, view)

@@ -18,10 +18,9 @@ def test_installed_extension_loads_and_runs_the_native_kernels(blender_zip, tmp_
         mpvo = importlib.import_module(ADDON + ".core.visibility.mpvo")
         sg = importlib.import_module(ADDON + ".core.visibility.sortgraph")
         chk = importlib.import_module(ADDON + ".core.visibility.order_check")
-        gen = importlib.import_module(ADDON + ".sample_scenes.gen_grid")
         blocks = importlib.import_module(ADDON + ".sample_scenes.gen_blocks")
         st = native.status()
-        mesh, conv = gen.voxel_mesh_and_boxes(blocks.tunnel_keep(2))
+        mesh, conv = blocks.voxel_mesh_and_boxes(blocks.tunnel_keep(2))
         g = sg.build_sort_graph(mesh, conv)
         view = {"eye": mesh.bounds[1] * 2.5}
         res = mpvo.mpvo_order(g, mesh=mesh, **view)

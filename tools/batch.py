@@ -101,8 +101,6 @@ def turntable_camera(mesh, frames_angle, elevation=25.0):
 
 
 def process(path, args, addon):
-    storage = sys.modules[addon + ".operators.storage"]
-    vs = sys.modules[addon + ".operators.volume_source"]
     name = os.path.splitext(os.path.basename(path))[0]
     entry = {"file": path}
     t = time.perf_counter()
@@ -112,7 +110,7 @@ def process(path, args, addon):
         return {**entry, "error": one_line(str(e).replace("Error: ", "", 1).strip())}
     ob = bpy.context.active_object
     try:
-        return _process_object(ob, path, name, entry, args, storage, vs, t)
+        return _process_object(ob, path, name, entry, args, addon, t)
     except Exception as e:  # one bad mesh never ends the batch: report it and go on
         msg = str(e).replace("Error: ", "", 1).strip().splitlines()
         return {**entry, "error": one_line(f"{path}: {msg[0] if msg else type(e).__name__}")}
@@ -120,7 +118,9 @@ def process(path, args, addon):
         bpy.data.objects.remove(ob)
 
 
-def _process_object(ob, path, name, entry, args, storage, vs, t):
+def _process_object(ob, path, name, entry, args, addon, t):
+    storage = sys.modules[addon + ".operators.storage"]
+    vs = sys.modules[addon + ".operators.volume_source"]
     mesh = storage.load_mesh(ob.data)
     entry.update(tets=mesh.n_tets, points=mesh.n_points, boundary_faces=int(len(mesh.boundary_faces)),
                  convex=bool(mesh.is_convex()), import_seconds=time.perf_counter() - t)

@@ -118,13 +118,15 @@ def _segments(n, d, tet, org, dirs, t_min, chunk=1 << 20):
 
 
 def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int = 64, seed: int = 0,
-                groups=None, tol: float = 1e-9, max_examples: int = 10) -> CheckResult:
+                groups=None, tol: float = 1e-9, max_examples: int = 10, inside_groups: bool = True) -> CheckResult:
     """Count consecutive cells along sample rays that ``order`` (internal tet indices,
     back to front, a permutation of all tets) draws in the wrong order.
 
     resolution: rays per side of each camera image (perspective views from inside the
     mesh's bounds use six cube-map faces). groups: cyclic groups; their internal pairs
-    are exempt where their tets cycle along the sampled rays. tol: relative to the bounding-box diagonal, for touching segments."""
+    are exempt where their tets cycle along the sampled rays (``inside_groups=False``: all of
+    them, as the per-pixel fallback that draws groups needs no order inside them). tol: relative
+    to the bounding-box diagonal, for touching segments."""
     from ..camera import view_vector
 
     kind, v = view_vector(eye, direction)
@@ -204,8 +206,8 @@ def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int 
     overlap = t_out[near_] > t_in[far_] + eps
     grouped = (gid[tet[near_]] >= 0) & (gid[tet[near_]] == gid[tet[far_]])
     # the rays' own relation (farther -> nearer); its cycles are the only exemption
-    exempt = np.zeros(len(near_), bool)
-    if grouped.any():
+    exempt = grouped.copy() if not inside_groups else np.zeros(len(near_), bool)
+    if grouped.any() and inside_groups:
         from ..graph import strongly_connected_components
 
         lab, k = strongly_connected_components(m, tet[far_][~overlap], tet[near_][~overlap])
