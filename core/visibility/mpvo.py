@@ -311,13 +311,13 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
     """Exact back-to-front order of the tets of ``graph`` for a perspective ``eye`` or an
     orthographic ``direction`` (from the viewer into the scene). ``mesh`` (optional)
     supplies cell ids; without it tet_ids equal the internal indices. ``resolve``: order
-    the cyclic groups that hold imaginary cells by their faces (group_resolve.py); False
+    the cyclic groups that hold imaginary cells by ray windows (group_resolve.py); False
     leaves every strongly connected group as MPVO meets it."""
     t0 = time.perf_counter()
     s = orient(graph, eye, direction)
     levels, _, node_groups, _ = _toposort(graph, s)
     seq = np.concatenate(levels) if levels else np.zeros(0, np.int32)
-    if resolve and node_groups:  # groups closed by imaginary cells: order them by their faces
+    if resolve and node_groups:  # groups closed by imaginary cells: order them by ray windows
         from .group_resolve import resolve_groups
 
         seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
