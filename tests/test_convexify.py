@@ -315,9 +315,9 @@ def test_splitting_long_cells_removes_spurious_cycles():
     dirs = np.random.default_rng(0).normal(size=(12, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
 
-    def grouped_tets(conv):
+    def grouped_tets(conv):  # the sort graph's own groups (no per-view group resolution)
         g = build_sort_graph(mesh, conv)
-        return [sum(len(x) for x in mpvo_order(g, direction=d, mesh=mesh).groups) for d in dirs]
+        return [sum(len(x) for x in mpvo_order(g, direction=d, mesh=mesh, resolve=False).groups) for d in dirs]
 
     plain = convexify(mesh)
     split = convexify(mesh, max_elongation=3.0)
