@@ -313,7 +313,7 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
     """Exact back-to-front order of the tets of ``graph`` for a perspective ``eye`` or an
     orthographic ``direction`` (from the viewer into the scene). ``mesh`` (optional)
     supplies cell ids; without it tet_ids equal the internal indices. ``resolve``: order
-    the cyclic groups that hold imaginary cells by their faces (group_resolve.py); False
+    the cyclic groups that hold imaginary cells by ray windows (group_resolve.py); False
     leaves every strongly connected group as MPVO meets it."""
     t0 = time.perf_counter()
     if native.kernel() == "native":
@@ -325,8 +325,8 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
 
 
 def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy"):
-    """The finished order, with the cyclic groups that hold imaginary cells ordered by their
-    faces first (group_resolve.py) unless ``resolve`` is False."""
+    """The finished order, with the cyclic groups that hold imaginary cells ordered by ray
+    windows first (group_resolve.py) unless ``resolve`` is False."""
     if resolve and node_groups:
         from .group_resolve import resolve_groups
 
