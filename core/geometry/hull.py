@@ -248,7 +248,9 @@ def hull_gap(verts: np.ndarray, tris: np.ndarray, limit: float | None = None) ->
     p, q = verts[tris], hv[ht]
     pts = _samples(p)
     gap = 0.0
-    for s in range(0, len(pts), 4096):  # chunks bound the memory
+    for s in range(0, len(pts), 4096 if solid.any() else len(pts) + 1):  # chunks bound the memory
+        if not solid.any():
+            break  # a flat hull (every face a sliver): no interior for the surface to dent
         gap = max(gap, float((-(pts[s:s + 4096] @ n[solid].T + d[solid])).min(axis=1).max()))
     if limit is not None and gap > limit:
         return gap
