@@ -29,7 +29,7 @@ bpy.context.scene.frame_start = 1
 bpy.ops.import_mesh.tetra(filepath=pvd, series_storage=storage_mode, field=field)
 ob = bpy.context.active_object
 stor = sys.modules[ADDON + ".operators.storage"]
-ser = sys.modules[ADDON + ".operators.series"]
+ser = sys.modules[ADDON + ".operators.series_state"]
 vs = sys.modules[ADDON + ".operators.volume_source"]
 ob.tetra.field = field
 bpy.ops.tetra.fit_series()
@@ -75,8 +75,8 @@ import json, sys
 blend, outdir = ARGS[0], ARGS[1]
 bpy.ops.wm.open_mainfile(filepath=blend)
 rop = sys.modules[ADDON + ".operators.render_op"]
-tfo = sys.modules[ADDON + ".operators.tf_ops"]
-ser = sys.modules[ADDON + ".operators.series"]
+tfo = sys.modules[ADDON + ".operators.volume_source"]
+ser = sys.modules[ADDON + ".operators.series_state"]
 ob = [o for o in bpy.data.objects if o.tetra.is_tetra][0]
 bpy.context.view_layer.objects.active = ob
 scene = bpy.context.scene
@@ -167,7 +167,7 @@ report({"rc": rc})
 RELATIVE = r'''
 import sys
 bpy.ops.wm.open_mainfile(filepath=ARGS[0])
-ser = sys.modules[ADDON + ".operators.series"]
+ser = sys.modules[ADDON + ".operators.series_state"]
 ob = [o for o in bpy.data.objects if o.tetra.is_tetra][0]
 bpy.context.scene.frame_set(3)
 m = ser.current_mesh(ob)

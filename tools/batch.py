@@ -137,7 +137,7 @@ def _process_object(ob, path, name, entry, args, addon, t):
     s.render_width, s.render_height = args.size
     frames = []
     exts = {"png": [".png"], "exr": [".exr"], "both": [".png", ".exr"]}[args.format]
-    series = sys.modules[addon + ".operators.series"]
+    series = sys.modules[addon + ".operators.series_state"]
     if series.is_series(ob):  # a time series: every step from the first turntable view
         frames = series_frames(ob, mesh, args, exts, name, vs)
         entry["steps"] = int(ob.tetra_series.n_steps)
