@@ -191,6 +191,35 @@ def _camera(mesh, args):
         raise UsageError(f"camera: {e}") from None
 
 
+def _draw_image(engine, mesh, camera, tf, order, spans, light, density, field):
+    """(rgba, peeling statistics) of ``mesh`` for ``camera``: the GPU renderer ("gpu", needs an
+    order) or the CPU one (the exact reference without an order, else the table compositor)."""
+    peel = {"groups": 0, "layers": 0, "max_group_layers": 0, "truncated_groups": 0}  # CPU: groups sorted per pixel
+    if engine == "gpu":
+        if order is None:
+            raise UsageError("--engine gpu draws cells in a sorted order: use --method convex, nc or centroid")
+        import bpy  # noqa: F401  (the gpu module comes with Blender)
+
+        from .core.cpu_render.compositor import table_for
+        from .core.optics.preintegrate import default_ref_length
+        from .gpu_draw.offscreen import render_offscreen
+        from .gpu_draw.renderer import VolumeRenderer
+
+        # over the whole data range: the GPU clamps s_f and s_b separately (see volume_source)
+        table = table_for(tf.extended(*mesh.field_range(field)), default_ref_length(mesh.points, mesh.tets), density)
+        renderer = VolumeRenderer()
+        renderer.set_mesh(mesh, field)
+        renderer.set_tables(table)
+        rgba = render_offscreen(mesh, camera, table, order, spans, light=light, field=field, renderer=renderer)
+        return rgba, renderer.last_peel
+    from .core.cpu_render.compositor import render_image
+
+    if order is None:
+        return render_image(mesh, camera, tf, "exact", light=light, density_scale=density, field=field), peel
+    return render_image(mesh, camera, tf, "order", order=order, group_spans=spans, light=light,
+                        density_scale=density, field=field), peel
+
+
 def cmd_render(args):
     import time
 
@@ -224,7 +253,6 @@ def cmd_render(args):
     t0 = time.perf_counter()
     order = spans = None
     sort_ms = None
-    peel = {"groups": 0, "layers": 0, "max_group_layers": 0, "truncated_groups": 0}  # CPU: groups sorted per pixel
     if args.method != "exact":
         from .core.visibility.sort import sort_view
         from .core.visibility.sortgraph import build_sort_graph
@@ -237,32 +265,7 @@ def cmd_render(args):
         sort_ms = 1000 * (time.perf_counter() - t)
         order, spans = res.order, res.group_spans
     t1 = time.perf_counter()
-    if args.engine == "gpu":
-        if order is None:
-            raise UsageError("--engine gpu draws cells in a sorted order: use --method convex, nc or centroid")
-        import bpy  # noqa: F401  (the gpu module comes with Blender)
-
-        from .core.cpu_render.compositor import table_for
-        from .core.optics.preintegrate import default_ref_length
-        from .gpu_draw.offscreen import render_offscreen
-
-        # over the whole data range: the GPU clamps s_f and s_b separately (see volume_source)
-        from .gpu_draw.renderer import VolumeRenderer
-
-        table = table_for(tf.extended(*mesh.field_range(field)), default_ref_length(mesh.points, mesh.tets), density)
-        renderer = VolumeRenderer()
-        renderer.set_mesh(mesh, field)
-        renderer.set_tables(table)
-        rgba = render_offscreen(mesh, camera, table, order, spans, light=light, field=field, renderer=renderer)
-        peel = renderer.last_peel
-    else:
-        from .core.cpu_render.compositor import render_image
-
-        if order is None:
-            rgba = render_image(mesh, camera, tf, "exact", light=light, density_scale=density, field=field)
-        else:
-            rgba = render_image(mesh, camera, tf, "order", order=order, group_spans=spans, light=light,
-                                density_scale=density, field=field)
+    rgba, peel = _draw_image(args.engine, mesh, camera, tf, order, spans, light, density, field)
     render_s = time.perf_counter() - t1
     if getattr(args, "legend", False):
         from .gpu_draw.legend import legend_over
@@ -396,25 +399,7 @@ def cmd_render_series(args):
                 sort_ms = 1000 * (time.perf_counter() - t)
                 orders[key] = (res.order, res.group_spans)
             order, spans = orders[key]
-        if args.engine == "gpu":
-            if order is None:
-                raise UsageError("--engine gpu draws cells in a sorted order: use --method convex, nc or centroid")
-            import bpy  # noqa: F401
-
-            from .core.cpu_render.compositor import table_for
-            from .core.optics.preintegrate import default_ref_length
-            from .gpu_draw.offscreen import render_offscreen
-
-            table = table_for(tf.extended(*mesh.field_range(field)), default_ref_length(mesh.points, mesh.tets), density)
-            rgba = render_offscreen(mesh, camera, table, order, spans, light=light, field=field)
-        else:
-            from .core.cpu_render.compositor import render_image
-
-            if order is None:
-                rgba = render_image(mesh, camera, tf, "exact", light=light, density_scale=density, field=field)
-            else:
-                rgba = render_image(mesh, camera, tf, "order", order=order, group_spans=spans, light=light,
-                                    density_scale=density, field=field)
+        rgba, _ = _draw_image(args.engine, mesh, camera, tf, order, spans, light, density, field)
         out = _frame_path(str(args.out), k)
         os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
         write_image(out, rgba)
