@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import bpy
+import numpy as np
 from mathutils import Matrix, Vector
 
 from ..sample_scenes import views
@@ -13,16 +14,8 @@ from . import storage, tf_ops
 
 def set_ramp(ob, ramp):
     """Colour ramp elements from [x, r, g, b, relative density] rows (alpha = density)."""
-    tex = tf_ops.ensure_ramp_texture(ob)
-    cr = tex.color_ramp
-    cr.interpolation, cr.color_mode = "LINEAR", "RGB"
-    els = cr.elements
-    while len(els) > 1:
-        els.remove(els[-1])
-    els[0].position = ramp[0][0]
-    els[0].color = tuple(ramp[0][1:5])
-    for row in ramp[1:]:
-        els.new(row[0]).color = tuple(row[1:5])
+    r = np.asarray(ramp, dtype=float)
+    tf_ops.set_ramp(tf_ops.ensure_ramp_texture(ob), r[:, 0], r[:, 1:4], r[:, 4])
 
 
 def add_camera(cam_settings):

@@ -10,31 +10,13 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from ..core.optics.colormaps import COLORMAPS, RAMP_LIMIT, colormap_ramp
+from ..core.optics.colormaps import COLORMAPS, colormap_ramp
 from ..core.optics.tf_files import Ramp, TFFileError, read_tf_file, write_tf_file
 from .safety import reported
 from .storage import NeedsActiveTetra, active_tetra
-from .tf_ops import ensure_ramp_texture
+from .tf_ops import ensure_ramp_texture, set_ramp
 
 COLORMAP_ITEMS = [(k, v[0], v[1]) for k, v in COLORMAPS.items()]
-
-
-def set_ramp(tex, positions, colors, alpha, constant: bool = False) -> None:
-    """Replace the texture's colour ramp elements (at most 32)."""
-    n = len(positions)
-    if n > RAMP_LIMIT:
-        raise ValueError(f"a colour ramp holds at most {RAMP_LIMIT} elements, got {n}")
-    ramp = tex.color_ramp
-    ramp.color_mode = "RGB"
-    ramp.interpolation = "CONSTANT" if constant else "LINEAR"
-    els = ramp.elements
-    while len(els) > 1:
-        els.remove(els[-1])
-    els[0].position = float(positions[0])
-    els[0].color = (*map(float, colors[0]), float(alpha[0]))
-    for p, c, a in zip(positions[1:], colors[1:], alpha[1:]):
-        e = els.new(float(p))
-        e.color = (*map(float, c), float(a))
 
 
 def ramp_of(ob) -> Ramp:

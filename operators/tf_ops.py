@@ -4,6 +4,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from ..core.optics.colormaps import RAMP_LIMIT
 from ..core.optics.transfer import PRESETS
 from .storage import NeedsActiveTetra, active_tetra
 from .safety import reported
@@ -21,22 +22,30 @@ def ensure_ramp_texture(ob) -> bpy.types.Texture:
     return tex
 
 
+def set_ramp(tex, positions, colors, alpha, constant: bool = False) -> None:
+    """Replace the texture's colour ramp elements (at most 32)."""
+    n = len(positions)
+    if n > RAMP_LIMIT:
+        raise ValueError(f"a colour ramp holds at most {RAMP_LIMIT} elements, got {n}")
+    ramp = tex.color_ramp
+    ramp.color_mode = "RGB"
+    ramp.interpolation = "CONSTANT" if constant else "LINEAR"
+    els = ramp.elements
+    while len(els) > 1:
+        els.remove(els[-1])
+    els[0].position = float(positions[0])
+    els[0].color = (*map(float, colors[0]), float(alpha[0]))
+    for p, c, a in zip(positions[1:], colors[1:], alpha[1:]):
+        e = els.new(float(p))
+        e.color = (*map(float, c), float(a))
+
+
 def set_ramp_from_preset(tex, name: str) -> float:
     """Write a preset into the ramp (alpha = density relative to the preset's peak);
     returns the peak so that the caller can keep densities as the preset meant them."""
     pts = np.array(PRESETS[name], dtype=float)
     peak = float(pts[:, 4].max()) or 1.0
-    ramp = tex.color_ramp
-    ramp.interpolation = "LINEAR"
-    ramp.color_mode = "RGB"
-    els = ramp.elements
-    while len(els) > 1:
-        els.remove(els[-1])
-    els[0].position = float(pts[0, 0])
-    els[0].color = (*pts[0, 1:4], pts[0, 4] / peak)
-    for p in pts[1:]:
-        e = els.new(float(p[0]))
-        e.color = (*p[1:4], p[4] / peak)
+    set_ramp(tex, pts[:, 0], pts[:, 1:4], pts[:, 4] / peak)
     return peak
 
 
