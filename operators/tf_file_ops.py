@@ -15,6 +15,7 @@ from ..core.optics.tf_files import Ramp, TFFileError, read_tf_file, write_tf_fil
 from .safety import reported
 from .storage import NeedsActiveTetra, active_tetra
 from .tf_ops import ensure_ramp_texture, set_ramp
+from .volume_source import refresh_object
 
 COLORMAP_ITEMS = [(k, v[0], v[1]) for k, v in COLORMAPS.items()]
 
@@ -31,12 +32,6 @@ def ramp_of(ob) -> Ramp:
     lo, hi = float(s.range_min), float(s.range_max)
     return Ramp(pos, rgba[:, :3], rgba[:, 3], (lo, hi if hi > lo else lo + 1.0), float(s.density),
                 tex.name, 0.0, tex.color_ramp.interpolation == "CONSTANT")
-
-
-def _refresh(ob):
-    from .volume_source import refresh_object
-
-    refresh_object(ob)
 
 
 class TETRA_OT_load_transfer_function(NeedsActiveTetra, bpy.types.Operator, ImportHelper):
@@ -65,7 +60,7 @@ class TETRA_OT_load_transfer_function(NeedsActiveTetra, bpy.types.Operator, Impo
             s.range_min, s.range_max = r.range
         if r.density is not None:
             s.density = r.density
-        _refresh(ob)
+        refresh_object(ob)
         note = f" (thinned to {len(r.positions)} ramp points, within {r.fit_error:.1f}/255)" if r.fit_error > 0 else ""
         self.report({"INFO"}, f"Loaded {r.name or 'transfer function'}{note}")
         return {"FINISHED"}
@@ -119,7 +114,7 @@ class TETRA_OT_apply_colormap(NeedsActiveTetra, bpy.types.Operator):
         else:
             alpha = np.asarray(pos, float)
         set_ramp(tex, pos, lin, alpha)
-        _refresh(ob)
+        refresh_object(ob)
         self.report({"INFO"}, f"{COLORMAPS[self.colormap][0]}: {len(pos)} ramp points, within {err:.1f}/255 of the published map")
         return {"FINISHED"}
 

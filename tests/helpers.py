@@ -4,6 +4,7 @@ Hand-made meshes with convexifications known by construction, random views, and 
 oriented-edge invariant of a sort. Test modules import from here, never from each other.
 """
 import json
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -75,6 +76,23 @@ GPU_MEAN_BOUND = 1.0 / 255  # GPU against the CPU reference: mean and 99th-perce
 GPU_P99_BOUND = 4.0 / 255
 GPU_TF = TransferFunction([[0.0, 0.1, 0.3, 1.0, 0.2], [0.45, 0.2, 1.0, 0.4, 1.5], [0.6, 1.0, 0.9, 0.1, 0.4],
                            [1.0, 1.0, 0.2, 0.1, 2.5]], range=(0.0, 1.0))
+
+
+def run_gpu_jobs(jobs: list, directory: Path) -> dict:
+    """Images of ``jobs`` drawn by the GPU renderer in Blender (gpu_scripts/render_jobs.py),
+    {job name: (H, W, 4) array}; skips the test where no GPU context can be made."""
+    import pytest
+
+    with open(directory / "jobs.pkl", "wb") as f:
+        pickle.dump(jobs, f)
+    proc = subprocess.run([sys.executable, str(GPU_SCRIPT), str(directory / "jobs.pkl"), str(directory / "out.npz")],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT)
+    if proc.returncode == 3 or "GPU_UNAVAILABLE" in proc.stdout:
+        line = [ln for ln in proc.stdout.splitlines() if "GPU_UNAVAILABLE" in ln]
+        pytest.skip(line[0] if line else "no GPU context")
+    if proc.returncode != 0:
+        raise AssertionError(f"GPU subprocess failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    return dict(np.load(directory / "out.npz"))
 
 
 def error_stats(a, b):

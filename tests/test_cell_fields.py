@@ -7,9 +7,6 @@ length h, and with a constant scalar a segment integrates in closed form: alpha 
 pieces of equal value compose to the same closed form). GPU: the gpu_draw renderer against
 the CPU reference on a cell field with a different value in every tet (test_gpu_render's
 offscreen machinery)."""
-import pickle
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -23,7 +20,7 @@ from tetra_convexify.core.visibility.sort import sort_view
 from tetra_convexify.core.visibility.sortgraph import build_sort_graph
 from tetra_convexify.sample_scenes.gen_grid import grid_point_shape, hex_tets
 
-from helpers import GPU_MEAN_BOUND as MEAN_BOUND, GPU_P99_BOUND as P99_BOUND, GPU_SCRIPT as SCRIPT, GPU_TF as TF, ROOT, error_stats
+from helpers import GPU_MEAN_BOUND as MEAN_BOUND, GPU_P99_BOUND as P99_BOUND, GPU_TF as TF, error_stats, run_gpu_jobs
 
 N = (4, 3, 5)  # voxels along x, y, z
 H_VOX = 0.25
@@ -101,16 +98,7 @@ def gpu_cells(tmp_path_factory):
     jobs = [dict(name=name, points=mesh.points, tets=mesh.tets, values=None, cell_values=cell, gradients=None,
                  table=table, camera=cam, order=order, light=light)
             for name, light in (("ambient", None), ("lit", LIT))]
-    d = tmp_path_factory.mktemp("gpu_cells")
-    with open(d / "jobs.pkl", "wb") as f:
-        pickle.dump(jobs, f)
-    proc = subprocess.run([sys.executable, str(SCRIPT), str(d / "jobs.pkl"), str(d / "out.npz")],
-                          capture_output=True, text=True, timeout=600, cwd=ROOT)
-    if proc.returncode == 3 or "GPU_UNAVAILABLE" in proc.stdout:
-        pytest.skip("no GPU context")
-    if proc.returncode != 0:
-        raise AssertionError(f"GPU subprocess failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
-    return mesh, cam, dict(np.load(d / "out.npz"))
+    return mesh, cam, run_gpu_jobs(jobs, tmp_path_factory.mktemp("gpu_cells"))
 
 
 @pytest.mark.parametrize("name", ["ambient", "lit"])

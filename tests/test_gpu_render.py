@@ -26,7 +26,7 @@ from tetra_convexify.core.optics.preintegrate import default_ref_length, integra
 from tetra_convexify.core.mesh.tetmesh import FACE_VERTS, TetMesh, signed_volumes
 from tetra_convexify.core.optics.transfer import TransferFunction
 
-from helpers import GPU_MEAN_BOUND as MEAN_BOUND, GPU_P99_BOUND as P99_BOUND, GPU_SCRIPT as SCRIPT, GPU_TF as TF, ROOT, error_stats
+from helpers import GPU_MEAN_BOUND as MEAN_BOUND, GPU_P99_BOUND as P99_BOUND, GPU_TF as TF, ROOT, error_stats, run_gpu_jobs
 
 W, H = 64, 64
 FOV = 30.0
@@ -324,17 +324,7 @@ def gpu(tmp_path_factory):
         jobs.append(_job(sc, f"lit_w{w:g}", "convex", sc.v_convex, sc.order_convex, dict(LIT, weight=w)))
     jobs.append(_job(sc, "diffuse_only", "convex", sc.v_convex, sc.order_convex,
                      dict(ambient=0.0, diffuse=1.0, specular=0.0, exponent=8.0)))
-    d = tmp_path_factory.mktemp("gpu")
-    with open(d / "jobs.pkl", "wb") as f:
-        pickle.dump(jobs, f)
-    proc = subprocess.run([sys.executable, str(SCRIPT), str(d / "jobs.pkl"), str(d / "out.npz")],
-                          capture_output=True, text=True, timeout=600, cwd=ROOT)
-    if proc.returncode == 3 or "GPU_UNAVAILABLE" in proc.stdout:
-        line = [l for l in proc.stdout.splitlines() if "GPU_UNAVAILABLE" in l]
-        pytest.skip(line[0] if line else "no GPU context")
-    if proc.returncode != 0:
-        raise AssertionError(f"GPU subprocess failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
-    return sc, dict(np.load(d / "out.npz"))
+    return sc, run_gpu_jobs(jobs, tmp_path_factory.mktemp("gpu"))
 
 
 # ----------------------------------------------------------------------------- tests
@@ -588,16 +578,7 @@ def samples(tmp_path_factory):
     jobs.append(dict(base, name="four_pinwheels", spans=res.group_spans))
     jobs.append(dict(base, name="four_pinwheels_spans_reversed", spans=res.group_spans[::-1].copy()))
     jobs.append(dict(base, name="four_pinwheels_one_layer", spans=res.group_spans, max_layers=1))
-    d = tmp_path_factory.mktemp("samples")
-    with open(d / "jobs.pkl", "wb") as f:
-        pickle.dump(jobs, f)
-    proc = subprocess.run([sys.executable, str(SCRIPT), str(d / "jobs.pkl"), str(d / "out.npz")],
-                          capture_output=True, text=True, timeout=600, cwd=ROOT)
-    if proc.returncode == 3 or "GPU_UNAVAILABLE" in proc.stdout:
-        pytest.skip([l for l in proc.stdout.splitlines() if "GPU_UNAVAILABLE" in l][0])
-    if proc.returncode != 0:
-        raise AssertionError(f"GPU subprocess failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
-    return cases, dict(np.load(d / "out.npz"))
+    return cases, run_gpu_jobs(jobs, tmp_path_factory.mktemp("samples"))
 
 
 # the bars are thin at this scale: denser, so that a wrong order shows
