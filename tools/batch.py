@@ -143,15 +143,7 @@ def _process_object(ob, path, name, entry, args, addon, t):
         entry["steps"] = int(ob.tetra_series.n_steps)
     for k in range(0 if series.is_series(ob) else args.frames):
         turntable_camera(mesh, 360.0 * k / args.frames)
-        t = time.perf_counter()
-        files = []
-        for ext in exts:
-            f = os.path.join(args.output, f"{name}_{k:03d}{ext}")
-            bpy.ops.tetra.render_image(filepath=f)
-            files.append(f)
-        info = vs.last_sort_info(ob) or {}
-        frames.append({"frame": k, "files": files, "seconds": time.perf_counter() - t,
-                       "sort_ms": info.get("sort_ms"), "cyclic_groups": info.get("cyclic_groups")})
+        frames.append({"frame": k, **render_frame(ob, vs, [os.path.join(args.output, f"{name}_{k:03d}{e}") for e in exts])})
     entry["frames"] = frames
     return entry
 
@@ -164,16 +156,19 @@ def series_frames(ob, mesh, args, exts, name, vs):
     frames = []
     for k in range(ss.n_steps):
         scene.frame_set(int(ss.start_frame + round(k * ss.frame_step)))
-        t = time.perf_counter()
-        files = []
-        for ext in exts:
-            f = os.path.join(args.output, f"{name}_step{k:04d}{ext}")
-            bpy.ops.tetra.render_image(filepath=f)
-            files.append(f)
-        info = vs.last_sort_info(ob) or {}
-        frames.append({"step": k, "shown": int(ss.current_step), "files": files, "seconds": time.perf_counter() - t,
-                       "sort_ms": info.get("sort_ms"), "cyclic_groups": info.get("cyclic_groups")})
+        files = [os.path.join(args.output, f"{name}_step{k:04d}{e}") for e in exts]
+        frames.append({"step": k, "shown": int(ss.current_step), **render_frame(ob, vs, files)})
     return frames
+
+
+def render_frame(ob, vs, files):
+    """Render the object's volume into each of ``files``; the report entry of that frame."""
+    t = time.perf_counter()
+    for f in files:
+        bpy.ops.tetra.render_image(filepath=f)
+    info = vs.last_sort_info(ob) or {}
+    return {"files": files, "seconds": time.perf_counter() - t, "sort_ms": info.get("sort_ms"),
+            "cyclic_groups": info.get("cyclic_groups")}
 
 
 def main(argv):
