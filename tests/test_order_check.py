@@ -104,14 +104,13 @@ def inside_eyes(conv):
     return [conv.cell_verts(int(c)).mean(axis=0) for c in big]
 
 
-# The checker counts pairs inside cyclic groups unless their tets cycle along the rays. On
-# the gears, an eye inside the hull (the largest imaginary cell) still leaves a group whose
-# tets have an order along the rays (3,440 of 52,451 pairs): not resolved yet.
-_GEARS_OPEN = pytest.mark.xfail(reason="gears, eye among the imaginary cells: a group with an order along the rays remains",
-                                strict=False)
+# The checker exempts pairs inside cyclic groups only where its own rays close the cycle:
+# the pinwheel's cycle lies in a small area, and the gears' helical rings (genuine cycles of
+# hundreds of tets, seen from an eye on the axis) need 64 x 64 rays to be seen whole.
+_RESOLUTION = {"pinwheel_bars": 128, "gears": 64}
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=_GEARS_OPEN) if n == "gears" else n for n in ALL_MESHES])
+@pytest.mark.parametrize("name", ALL_MESHES)
 def test_convexified_mpvo_has_zero_violations_on_every_sample(name):
     mesh, conv = convexified(name)
     g = build_sort_graph(mesh, conv)
@@ -119,8 +118,7 @@ def test_convexified_mpvo_has_zero_violations_on_every_sample(name):
     checked = 0
     for view in random_views(mesh, rng, 3, inside=inside_eyes(conv)):
         res = mpvo_order(g, mesh=mesh, **view)
-        # the checker exempts only cycles its rays see: the pinwheel's lies in a small area
-        chk = check_order(mesh, res.order, groups=res.groups, resolution=128 if name == "pinwheel_bars" else 32, **view)
+        chk = check_order(mesh, res.order, groups=res.groups, resolution=_RESOLUTION.get(name, 32), **view)
         assert chk.violations == 0, (name, view, chk.examples)
         checked += chk.pairs + chk.group_pairs
     assert checked > 0

@@ -326,13 +326,19 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
 
 def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy"):
     """The finished order, with the cyclic groups that hold imaginary cells ordered by ray
-    windows first (group_resolve.py) unless ``resolve`` is False."""
+    windows first (group_resolve.py) and what still cycles by the exact relation of its
+    tets (tet_pairs.py), unless ``resolve`` is False."""
     if resolve and node_groups:
         from .group_resolve import resolve_groups
 
         if s is None:  # the native sort orients in C; the numpy orientation only when groups need it
             s = orient(graph, eye, direction)
         seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
+        src = graph.__dict__.get("_tet_source")
+        if src is not None and node_groups:  # what still cycles: the exact pairwise relation
+            from .tet_pairs import refine_groups
+
+            seq, node_groups = refine_groups(src.points, src.tets, seq, node_groups, graph.n_tets, eye, direction)
     res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels)
     res.kernel = kernel
     return res

@@ -1,0 +1,206 @@
+"""Exact visibility relation between pairs of tets, and the groups it leaves cyclic.
+
+A cyclic group of the sort is drawn per pixel, and its place in the order is already
+fixed by the condensation; inside it, an order is exact when it respects, for every pair
+of its tets, which one a ray meets first. For two convex cells with disjoint interiors
+that answer is the same along every ray through both, so one pairwise relation decides
+it: whether any view ray passes through both (separating axes of the two projections,
+or planes through the eye and an edge), and which side of a separating plane of the two
+tets the viewer is on (a face of either tet or a plane through an edge of each: the
+separating axes in 3-D). Groups of up to MAX_GROUP tets are reordered by that relation;
+only what still cycles in it (tets that really cycle, like the pinwheel sample) stays a
+group. The relation is a superset where in doubt (tets that interpenetrate, a tet seen
+from too close to project): both directions, so the pair stays in a group.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..camera import view_vector
+from ..graph import condensation_order, expand_ranges
+
+MAX_GROUP = 4096   # tets per group refined by the pairwise relation (pairs: a sweep, not all)
+REL_TOL = 1e-9     # separations thinner than this (relative to the mesh) count as touching
+CHUNK = 1 << 16    # pairs tested at a time
+
+_EDGES = np.array([(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)])
+_FACES = np.array([(1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1)])
+
+
+def _bounds(X: np.ndarray, eye=None, direction=None):
+    """Per tet X (g, 4, 3): a sweep key (g,), a centre (g, k) and a radius (g,) such that
+    two tets can only share a view ray when their centres are within the radii's sum
+    (orthographic: the projected centroid; perspective: the unit direction from the eye,
+    the radius an angle, pi for a tet that holds the eye or is too close to bound)."""
+    c = X.mean(axis=1)
+    r = np.linalg.norm(X - c[:, None], axis=2).max(axis=1)
+    if direction is not None:
+        v = np.asarray(direction, float)
+        v = v / np.linalg.norm(v)
+        q = c - (c @ v)[:, None] * v
+    else:
+        d = c - np.asarray(eye, float)
+        dist = np.linalg.norm(d, axis=1)
+        q = d / np.maximum(dist, 1e-300)[:, None]
+        r = np.where(dist > r * 1.0001, np.arcsin(np.clip(r / np.maximum(dist, 1e-300), 0, 1)), np.pi)
+        # the angle between unit vectors is at least their chord: a chord-space bound
+    axis = int(np.argmax(np.ptp(q, axis=0))) if len(q) else 0
+    return q[:, axis], q, r
+
+
+def candidate_pairs(X: np.ndarray, eye=None, direction=None):
+    """(i, j) index pairs (i < j in sweep order) of tets X (g, 4, 3) whose bounding
+    spheres (cones from the eye) overlap: every pair that can share a view ray."""
+    key, q, r = _bounds(X, eye, direction)
+    wide = r >= np.pi  # unbounded (the eye in or next to it): paired with every other tet
+    w, o = np.flatnonzero(wide), np.flatnonzero(~wide)
+    o = o[np.argsort(key[o], kind="stable")]
+    key, q, r = key[o], q[o], r[o]
+    reach = key + r + r.max() if len(r) else key
+    hi = np.searchsorted(key, reach, side="right")
+    start = np.arange(len(key)) + 1
+    n = np.maximum(hi - start, 0)
+    i = np.repeat(np.arange(len(key)), n)
+    j = expand_ranges(start, n)
+    if direction is not None:
+        near = np.linalg.norm(q[i] - q[j], axis=1) <= r[i] + r[j]
+    else:
+        ang = np.arccos(np.clip(np.einsum("ki,ki->k", q[i], q[j]), -1, 1))
+        near = ang <= r[i] + r[j] + 1e-12
+    wi = np.repeat(w, len(X))
+    wj = np.tile(np.arange(len(X)), len(w))
+    keep = (wj != wi) & ~(wide[wj] & (wj < wi))  # each pair once
+    return np.r_[o[i[near]], wi[keep]], np.r_[o[j[near]], wj[keep]]
+
+
+def share_rays(A: np.ndarray, B: np.ndarray, eye=None, direction=None, tol: float = 0.0) -> np.ndarray:
+    """(k,) bool: whether some view ray passes through the interiors of both tets A, B
+    (k, 4, 3). Overlaps thinner than ``tol`` count as none. Orthographic: no separating
+    axis among the normals of the projected edges. Perspective: no separating plane
+    through the eye and an edge, once both tets lie beyond a plane through the eye (else
+    True: a superset)."""
+    edges = np.concatenate([A[:, _EDGES[:, 1]] - A[:, _EDGES[:, 0]], B[:, _EDGES[:, 1]] - B[:, _EDGES[:, 0]]], axis=1)
+    if direction is not None:
+        v = np.asarray(direction, float)
+        n = np.cross(edges, v)                                   # (k, 12, 3) axes in the image plane
+        ok_front = np.ones(len(A), bool)
+        pa, pb = np.einsum("kai,kpi->kap", n, A), np.einsum("kai,kpi->kap", n, B)
+    else:
+        E = np.asarray(eye, float)
+        RA, RB = A - E, B - E
+        w = (RA.mean(axis=1) / np.maximum(np.linalg.norm(RA.mean(axis=1), axis=1, keepdims=True), 1e-300)
+             + RB.mean(axis=1) / np.maximum(np.linalg.norm(RB.mean(axis=1), axis=1, keepdims=True), 1e-300))
+        fa, fb = np.einsum("kpi,ki->kp", RA, w), np.einsum("kpi,ki->kp", RB, w)
+        ok_front = (fa.min(axis=1) > 0) & (fb.min(axis=1) > 0)  # both project through the eye
+        starts = np.concatenate([RA[:, _EDGES[:, 0]], RB[:, _EDGES[:, 0]]], axis=1)
+        n = np.cross(starts, edges)                               # planes through the eye and an edge
+        pa, pb = np.einsum("kai,kpi->kap", n, RA), np.einsum("kai,kpi->kap", n, RB)
+    ln = np.linalg.norm(n, axis=2)
+    scale = np.maximum(np.abs(edges).max(axis=2), 1e-300)
+    valid = ln > 1e-12 * scale * (1.0 if direction is not None else np.linalg.norm(starts, axis=2) + scale)
+    t = tol * ln
+    if direction is not None:  # intervals on an axis of the image plane
+        apart = (pa.max(axis=2) <= pb.min(axis=2) + t) | (pb.max(axis=2) <= pa.min(axis=2) + t)
+    else:  # a plane through the eye: only the sides count (the projection divides by depth)
+        amax, amin, bmax, bmin = pa.max(axis=2), pa.min(axis=2), pb.max(axis=2), pb.min(axis=2)
+        apart = ((amax <= t) & (bmin >= -t)) | ((bmax <= t) & (amin >= -t))
+    separated = (apart & valid).any(axis=1)
+    return ~separated | ~ok_front
+
+
+def _planes(A: np.ndarray, B: np.ndarray):
+    """(k, 44, 4) candidate separating planes of tets A, B (k, 4, 3): the 4 face planes of
+    each and the 36 planes through an edge of A parallel to an edge of B (unit normals,
+    zero rows where degenerate)."""
+    fa = np.cross(A[:, _FACES[:, 1]] - A[:, _FACES[:, 0]], A[:, _FACES[:, 2]] - A[:, _FACES[:, 0]])
+    fb = np.cross(B[:, _FACES[:, 1]] - B[:, _FACES[:, 0]], B[:, _FACES[:, 2]] - B[:, _FACES[:, 0]])
+    ea = A[:, _EDGES[:, 1]] - A[:, _EDGES[:, 0]]
+    eb = B[:, _EDGES[:, 1]] - B[:, _EDGES[:, 0]]
+    ee = np.cross(ea[:, :, None], eb[:, None, :]).reshape(len(A), 36, 3)
+    n = np.concatenate([fa, fb, ee], axis=1)
+    p = np.concatenate([A[:, _FACES[:, 0]], B[:, _FACES[:, 0]], np.repeat(A[:, _EDGES[:, 0]], 6, axis=1)], axis=1)
+    ln = np.linalg.norm(n, axis=2, keepdims=True)
+    ref = np.concatenate([np.abs(ea).max(axis=2), np.abs(eb).max(axis=2)], axis=1).max(axis=1)[:, None, None]
+    good = ln > 1e-12 * ref ** 2
+    n = np.where(good, n / np.maximum(ln, 1e-300), 0.0)
+    return np.concatenate([n, -np.einsum("kci,kci->kc", n, p)[..., None]], axis=2), good[..., 0]
+
+
+def front_of(A: np.ndarray, B: np.ndarray, eye=None, direction=None, tol: float = 0.0) -> np.ndarray:
+    """(k,) int8 for tets A, B (k, 4, 3) that share view rays: +1 when B is in front of A
+    (a ray meets B first), -1 when A is, 0 when no plane separates them (they
+    interpenetrate) or the best one holds the viewer (no ray crosses it)."""
+    pl, good = _planes(A, B)
+    da = np.einsum("kci,kpi->kcp", pl[..., :3], A) + pl[..., 3:]
+    db = np.einsum("kci,kpi->kcp", pl[..., :3], B) + pl[..., 3:]
+    m1 = db.min(axis=2) - da.max(axis=2)  # A on the negative side
+    m2 = da.min(axis=2) - db.max(axis=2)  # A on the positive side
+    margin = np.where(good, np.maximum(m1, m2), -np.inf)
+    best = np.argmax(margin, axis=1)
+    rows = np.arange(len(A))
+    sep = margin[rows, best] >= -tol
+    flip = np.where(m1[rows, best] >= m2[rows, best], 1.0, -1.0)  # orient: A on the negative side
+    h = np.r_[np.asarray(eye, float), 1.0] if direction is None else np.r_[-np.asarray(direction, float), 0.0]
+    s = (pl[rows, best] @ h) * flip  # > 0: the viewer is on B's side, B is in front
+    return np.where(sep, np.sign(s), 0).astype(np.int8)
+
+
+def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0):
+    """Edges (behind, front) of the exact visibility relation among tets X (g, 4, 3):
+    one per pair that shares a view ray, both directions where no plane separates the
+    two (a superset, so such pairs stay together)."""
+    ci, cj = candidate_pairs(X, eye, direction)
+    parts = []
+    for a in range(0, len(ci), CHUNK):  # bounded memory: (chunk, 44, 8) distances at a time
+        i, j = ci[a:a + CHUNK], cj[a:a + CHUNK]
+        hit = share_rays(X[i], X[j], eye, direction, tol)
+        i, j = i[hit], j[hit]
+        parts.append((i, j, front_of(X[i], X[j], eye, direction, tol)))
+    i, j, f = (np.concatenate(x) for x in zip(*parts)) if parts else (np.zeros(0, np.int64),) * 2 + (np.zeros(0, np.int8),)
+    back = np.r_[i[f > 0], j[f < 0], i[f == 0], j[f == 0]]
+    front = np.r_[j[f > 0], i[f < 0], j[f == 0], i[f == 0]]
+    return back, front
+
+
+def _depth(c: np.ndarray, eye=None, direction=None) -> np.ndarray:
+    """(g,) distance of points c (g, 3) from the viewer along the view."""
+    if direction is not None:
+        return c @ np.asarray(direction, float)
+    return np.linalg.norm(c - np.asarray(eye, float), axis=1)
+
+
+def refine_groups(points: np.ndarray, tets: np.ndarray, seq: np.ndarray, node_groups: list, n_tets: int,
+                  eye=None, direction=None, max_group: int = MAX_GROUP):
+    """Reorder the tets of each cyclic group (node arrays, contiguous in ``seq``, nodes
+    below ``n_tets`` are tets) of at most ``max_group`` tets by the exact pairwise
+    relation. Returns (seq, groups): the new node order and the groups that still cycle
+    (their tets, still contiguous; larger groups as they were)."""
+    if not node_groups:
+        return seq, node_groups
+    kind, v = view_vector(eye, direction)
+    eye, direction = (v, None) if kind == "eye" else (None, v)
+    pts = np.asarray(points, np.float64)
+    tol = REL_TOL * (float(np.linalg.norm(np.ptp(pts, axis=0))) or 1.0)
+    seq = seq.copy()
+    pos = np.empty(len(seq), np.int64)
+    pos[seq] = np.arange(len(seq))
+    out = []
+    for g in node_groups:  # a few groups per view
+        t = np.asarray(g)[np.asarray(g) < n_tets].astype(np.int64)
+        if len(t) < 2 or len(t) > max_group:
+            out.append(g)
+            continue
+        back, front = pair_relation(pts[tets[t]], eye, direction, tol)
+        labels, levels = condensation_order(len(t), back, front)
+        flat = np.concatenate(levels)
+        rank = np.empty(len(flat), np.int64)
+        rank[flat] = np.arange(len(flat))
+        # inside what still cycles, far to near by centroid: a linear order that breaks the
+        # cycles where few rays disagree (the image does not depend on it: drawn per pixel)
+        by = np.lexsort((-_depth(pts[tets[t]].mean(axis=1), eye, direction), rank[labels]))
+        seq[np.sort(pos[t])] = t[by]  # the group's tet positions, in the relation's order
+        size = np.bincount(labels)
+        members = np.argsort(labels, kind="stable")
+        first = np.cumsum(size) - size
+        out += [t[members[first[c]:first[c] + size[c]]] for c in np.flatnonzero(size > 1)]
+    return seq, out

@@ -1,0 +1,111 @@
+"""The exact pairwise relation of tet_pairs.py against rays cast by brute force, and groups
+reordered by it against the ray checker."""
+import numpy as np
+import pytest
+
+from tetra_convexify.core.visibility.order_check import check_order
+from tetra_convexify.core.visibility.tet_pairs import _FACES, front_of, refine_groups, share_rays
+from tetra_convexify.sample_scenes.generators import make_cube_grid, make_sample, pinwheel_view
+
+from helpers import random_views
+
+
+def _ray_interval(T, P, D):
+    """Entry and exit parameters of the rays P + t D (r, 3) through the tet T (4, 3)."""
+    lo, hi = np.full(len(P), -np.inf), np.full(len(P), np.inf)
+    c = T.mean(axis=0)
+    for f in _FACES:
+        a, b, cc = T[f]
+        n = np.cross(b - a, cc - a)
+        n = -n if n @ (c - a) > 0 else n  # inside: n . (x - a) <= 0
+        num, den = -(P - a) @ n, D @ n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = num / den
+        lo = np.where(den < 0, np.maximum(lo, t), lo)
+        hi = np.where(den > 0, np.minimum(hi, t), hi)
+        lo = np.where((den == 0) & (num < 0), np.inf, lo)
+    return lo, hi
+
+
+def _disjoint_pair(rng, share_face):
+    """Two tets on either side of a random plane (sharing a face on it, or not)."""
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    u = np.cross(n, rng.normal(size=3))
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    while True:
+        if share_face:
+            tri = np.array([rng.normal() * u + rng.normal() * v for _ in range(3)])
+            A = np.r_[tri, [-rng.uniform(0.05, 1) * n + 0.3 * rng.normal() * u]]
+            B = np.r_[tri, [rng.uniform(0.05, 1) * n + 0.3 * rng.normal() * v]]
+        else:
+            A, B = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+            A -= np.maximum(A @ n + rng.uniform(0, 0.3), 0)[:, None] * n
+            B += np.maximum(-(B @ n) + rng.uniform(0, 0.3), 0)[:, None] * n
+        if min(abs(np.linalg.det(A[1:] - A[0])), abs(np.linalg.det(B[1:] - B[0]))) > 1e-2:
+            off = 3 * rng.normal(size=3)
+            return A + off, B + off
+
+
+@pytest.mark.parametrize("perspective", [False, True])
+def test_relation_matches_brute_force_rays(perspective):
+    rng = np.random.default_rng(11)
+    found = 0
+    for trial in range(300):
+        A, B = _disjoint_pair(rng, share_face=trial % 3 == 0)
+        c = np.r_[A, B].mean(axis=0)
+        if perspective:
+            e = rng.normal(size=3)
+            E = c + e / np.linalg.norm(e) * rng.uniform(2, 8)
+            D = rng.normal(size=(4000, 3)) * 1.5 + c - E
+            P, view = np.repeat(E[None], len(D), axis=0), {"eye": E}
+        else:
+            d = rng.normal(size=3)
+            d /= np.linalg.norm(d)
+            P = rng.normal(size=(4000, 3)) * 1.5 + c - 20 * d
+            D, view = np.repeat(d[None], len(P), axis=0), {"direction": d}
+        la, ha = _ray_interval(A, P, D)
+        lb, hb = _ray_interval(B, P, D)
+        both = (ha - np.maximum(la, 0) > 1e-6) & (hb - np.maximum(lb, 0) > 1e-6)
+        if not both.any():
+            continue
+        found += 1
+        # a pair some ray crosses is never called separated, and its front is the rays' front
+        assert share_rays(A[None], B[None], tol=1e-12, **view)[0], trial
+        b_first = lb[both] < la[both]
+        assert b_first.all() or not b_first.any()  # disjoint convex cells: one order on every ray
+        assert front_of(A[None], B[None], tol=1e-12, **view)[0] == (1 if b_first[0] else -1), trial
+    assert found > 50
+
+
+def _as_one_group(mesh, rng):
+    """Every tet of ``mesh`` in one group, in a random order."""
+    seq = rng.permutation(mesh.n_tets)
+    return seq, [seq.copy()]
+
+
+def test_one_group_of_an_acyclic_grid_gets_an_exact_order():
+    # a concave, disconnected part of a Kuhn grid: a regular triangulation has an order from
+    # every view, so every subset of its tets has one too (occlusion is pairwise)
+    rng = np.random.default_rng(3)
+    mesh = make_cube_grid((4, 4, 4), keep=rng.random((4, 4, 4)) < 0.6)
+    for view in random_views(mesh, rng, 4):
+        seq, groups = _as_one_group(mesh, rng)
+        assert check_order(mesh, seq, resolution=32, **view).violations > 0  # the random order is wrong
+        seq, groups = refine_groups(mesh.points, mesh.tets, seq, groups, mesh.n_tets, **view)
+        assert groups == []
+        assert check_order(mesh, seq, resolution=32, **view).violations == 0
+
+
+def test_pinwheel_cycle_stays_and_other_views_dissolve():
+    mesh = make_sample("pinwheel_bars")
+    eye, target = pinwheel_view()
+    rng = np.random.default_rng(4)
+    for view in ({"eye": eye}, {"direction": target - eye}):
+        seq, groups = refine_groups(mesh.points, mesh.tets, *_as_one_group(mesh, rng), mesh.n_tets, **view)
+        assert [sorted(g.tolist()) for g in groups] == [[0, 1, 2]]
+    d = np.array([-1.0, 1.0, -1.0]) / np.sqrt(3)  # no cycle along this view
+    seq, groups = refine_groups(mesh.points, mesh.tets, *_as_one_group(mesh, rng), mesh.n_tets, direction=d)
+    assert groups == []
+    assert check_order(mesh, seq, resolution=128, direction=d).violations == 0
