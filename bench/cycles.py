@@ -1,7 +1,8 @@
 """Where the cyclic groups of the exact sort come from, per mesh over a set of views.
 
     .venv/bin/python bench/cycles.py [MESH ...] [--all] [--candidates K] [--seed S]
-                                     [--eyes N] [--no-cube] [--top N] [--json FILE]
+                                     [--eyes N] [--no-cube] [--dirs N] [--check RES]
+                                     [--windows] [--top N] [--json FILE]
 
 MESH: a mesh file or a sample name (``gears``, ``pinwheel_bars``, ...); ``--all``: every
 mesh in ../shared/data and every sample. Views: the 26 directions of the cube's faces,
@@ -10,7 +11,8 @@ The convexification (k = ``--candidates``, ``--seed``) is cached in .cache/cycle
 
 Per mesh, two sorts of every view side by side: "raw" is the sort graph's strongly
 connected groups as MPVO meets them (``mpvo_order(..., resolve=False)``), "sorted" what
-the exact sort returns (groups with imaginary cells resolved, see
+the exact sort returns (the tets of every group ordered by their exact pairwise relation,
+core/visibility/tet_pairs.py; ``--windows`` also times the earlier ray-window method of
 core/visibility/group_resolve.py). Columns: views with a cyclic group holding a tet;
 largest group (tets) max / median over views; its imaginary cells (raw); share of the
 tets in groups, max / median; the largest cycle of the tets alone (tets-only graph, any
@@ -147,10 +149,11 @@ def random_directions(n: int, seed: int = 2) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
-def measure(label, mesh, conv, views, top, check=0):
+def measure(label, mesh, conv, views, top, check=0, windows=False):
     graph = build_sort_graph(mesh, conv)
     m = mesh.n_tets
     raw_t, srt_t, raw_sz, raw_im, srt_sz, raw_share, srt_share = [], [], [], [], [], [], []
+    win_t, win_sz = [], []
     tet_cycle, worst = 1, None
     viol, cyc_pairs, pairs = [], [], []
     for v in views:
@@ -158,6 +161,11 @@ def measure(label, mesh, conv, views, top, check=0):
         t = time.perf_counter()
         mpvo_order(graph, resolve=False, **kw)
         raw_t.append(time.perf_counter() - t)
+        if windows:  # the earlier method: ray windows through the imaginary cells first
+            t = time.perf_counter()
+            w = mpvo_order(graph, resolve="windows", **kw)
+            win_t.append(time.perf_counter() - t)
+            win_sz.append(max([len(x) for x in w.groups], default=0))
         t = time.perf_counter()
         res = mpvo_order(graph, **kw)
         srt_t.append(time.perf_counter() - t)
@@ -188,6 +196,8 @@ def measure(label, mesh, conv, views, top, check=0):
                       "largest_median": med(srt_sz), "share_max": max(srt_share), "share_median": med(srt_share),
                       "sort_s_median": med(srt_t)},
            "sort_ratio_sorted_over_raw": med(srt_t) / max(med(raw_t), 1e-12),
+           "windows": ({"largest_max": max(win_sz), "sort_s_median": med(win_t),
+                        "ratio_sorted_over_windows": med(srt_t) / max(med(win_t), 1e-12)} if windows else None),
            "tets_only_largest_cycle": tet_cycle}
     if check:
         out["check"] = {"resolution": check, "violations": int(sum(viol)), "views_with_violations": int(np.sum(np.array(viol) > 0)),
@@ -228,6 +238,8 @@ def main(argv=None):
     ap.add_argument("--dirs", type=int, default=0, help="random orthographic directions besides the others")
     ap.add_argument("--check", type=int, default=0, metavar="RES",
                     help="also count order violations with the ray checker at RES x RES rays per view")
+    ap.add_argument("--windows", action="store_true",
+                    help="also time the earlier ray-window resolution (mpvo_order(resolve='windows'))")
     ap.add_argument("--top", type=int, default=5)
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args(argv)
@@ -246,12 +258,16 @@ def main(argv=None):
         views = [] if a.no_cube else [("dir", d) for d in cube_directions()[:a.cube_views]]
         views += [("eye", e) for e in random_eyes(mesh, a.eyes)]
         views += [("dir", d) for d in random_directions(a.dirs)]
-        r = measure(label, mesh, conv, views, a.top, a.check)
+        r = measure(label, mesh, conv, views, a.top, a.check, a.windows)
         r["convexify_or_cache_s"] = round(conv_s, 2)
         results.append(r)
         print(fmt_row(r), flush=True)
         if "check" in r:
             print(f"|   {r['mesh']} ray check: {r['check']}", flush=True)
+        if r["windows"]:
+            w = r["windows"]
+            print(f"|   {r['mesh']} ray windows: largest group {w['largest_max']}, {1e3 * w['sort_s_median']:.1f} ms "
+                  f"per view; sorted / windows = {w['ratio_sorted_over_windows']:.2f}", flush=True)
     for r in results:
         if "worst_cells" in r:
             print(f"\n{r['mesh']}: largest raw group in view {r['worst_view']}; its imaginary cells of highest degree:")

@@ -3,8 +3,12 @@ reordered by it against the ray checker."""
 import numpy as np
 import pytest
 
+from tetra_convexify.core import native
+from tetra_convexify.core.visibility.mpvo import orient
 from tetra_convexify.core.visibility.order_check import check_order
-from tetra_convexify.core.visibility.tet_pairs import _FACES, front_of, refine_groups, share_rays
+from tetra_convexify.core.visibility.sortgraph import build_sort_graph
+from tetra_convexify.core.visibility.tet_pairs import (_FACES, candidate_pairs, front_of, order_groups, pair_codes,
+                                                      share_rays)
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_sample, pinwheel_view
 
 from helpers import random_views
@@ -79,10 +83,13 @@ def test_relation_matches_brute_force_rays(perspective):
     assert found > 50
 
 
-def _as_one_group(mesh, rng):
-    """Every tet of ``mesh`` in one group, in a random order."""
+def _order_as_one_group(mesh, rng, view):
+    """Every tet of ``mesh`` put in one group in a random order, then ordered by
+    order_groups: (the random order, the new order, the groups left)."""
+    g = build_sort_graph(mesh)
     seq = rng.permutation(mesh.n_tets)
-    return seq, [seq.copy()]
+    new, groups = order_groups(g, orient(g, **view), seq, [seq.copy()], **view)
+    return seq, new, groups
 
 
 def test_one_group_of_an_acyclic_grid_gets_an_exact_order():
@@ -91,11 +98,10 @@ def test_one_group_of_an_acyclic_grid_gets_an_exact_order():
     rng = np.random.default_rng(3)
     mesh = make_cube_grid((4, 4, 4), keep=rng.random((4, 4, 4)) < 0.6)
     for view in random_views(mesh, rng, 4):
-        seq, groups = _as_one_group(mesh, rng)
+        seq, new, groups = _order_as_one_group(mesh, rng, view)
         assert check_order(mesh, seq, resolution=32, **view).violations > 0  # the random order is wrong
-        seq, groups = refine_groups(mesh.points, mesh.tets, seq, groups, mesh.n_tets, **view)
         assert groups == []
-        assert check_order(mesh, seq, resolution=32, **view).violations == 0
+        assert check_order(mesh, new, resolution=32, **view).violations == 0
 
 
 def test_pinwheel_cycle_stays_and_other_views_dissolve():
@@ -103,9 +109,23 @@ def test_pinwheel_cycle_stays_and_other_views_dissolve():
     eye, target = pinwheel_view()
     rng = np.random.default_rng(4)
     for view in ({"eye": eye}, {"direction": target - eye}):
-        seq, groups = refine_groups(mesh.points, mesh.tets, *_as_one_group(mesh, rng), mesh.n_tets, **view)
+        _, _, groups = _order_as_one_group(mesh, rng, view)
         assert [sorted(g.tolist()) for g in groups] == [[0, 1, 2]]
     d = np.array([-1.0, 1.0, -1.0]) / np.sqrt(3)  # no cycle along this view
-    seq, groups = refine_groups(mesh.points, mesh.tets, *_as_one_group(mesh, rng), mesh.n_tets, direction=d)
+    _, new, groups = _order_as_one_group(mesh, rng, {"direction": d})
     assert groups == []
-    assert check_order(mesh, seq, resolution=128, direction=d).violations == 0
+    assert check_order(mesh, new, resolution=128, direction=d).violations == 0
+
+
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+@pytest.mark.parametrize("view", [{"eye": np.array([9.0, -7.0, 5.0])}, {"direction": np.array([0.3, -0.8, 0.52])}])
+def test_native_relation_equals_the_numpy_reference(view):
+    rng = np.random.default_rng(9)
+    mesh = make_cube_grid((5, 5, 5), keep=rng.random((5, 5, 5)) < 0.5)
+    X = mesh.points[mesh.tets].astype(np.float64)
+    X += rng.normal(scale=0.05, size=X.shape)  # jittered: tets overlap, touch and separate
+    i, j = candidate_pairs(X, **view)
+    ref = pair_codes(X, i, j, tol=1e-9, **view)
+    nat = native.tet_pairs(X, i, j, tol=1e-9, **view)
+    assert len(i) > 1000 and {0, 1, -1} <= set(ref.tolist())
+    assert np.array_equal(ref, nat)

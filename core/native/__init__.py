@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 3  # must equal TC_ABI in kernels.c
+ABI = 4  # must equal TC_ABI in kernels.c
 
 
 class NativeUnavailable(RuntimeError):
@@ -72,6 +72,8 @@ def _bind(lib):
     lib.tc_surface_volume.argtypes = [i64, _f64p, i64, i64p, _f64p, f64ref]
     lib.tc_manifold_edge_pairs.restype = i64
     lib.tc_manifold_edge_pairs.argtypes = [i64, i64, i64p, i64p, i64p, i64p]
+    lib.tc_tet_pairs.restype = _i32
+    lib.tc_tet_pairs.argtypes = [i64, _f64p, i64, i64p, i64p, _i32, _f64p, ctypes.c_double, _i8p]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref]
@@ -231,6 +233,18 @@ def surface_volume(verts, tris, lib=None):
     return out.value
 
 
+def tet_pairs(X: np.ndarray, i: np.ndarray, j: np.ndarray, eye=None, direction=None, tol: float = 0.0, lib=None):
+    """(k,) int8 per tet pair (i, j) of X (g, 4, 3): 0 no view ray through both, +1 j is
+    in front, -1 i is, 2 both orders (no separating plane): tet_pairs.py's relation."""
+    X = _f64(X).reshape(-1, 12)
+    i, j = np.ascontiguousarray(i, np.int64), np.ascontiguousarray(j, np.int64)
+    out = np.empty(max(len(i), 1), np.int8)
+    view = _f64(eye if eye is not None else direction)
+    if (lib or library()).tc_tet_pairs(len(X), X, len(i), i, j, int(eye is not None), view, float(tol), out) < 0:
+        raise ValueError("tc_tet_pairs: a pair index is out of range")
+    return out[:len(i)]
+
+
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:
     """(2e, 2) int32 rows (other, iface*2 + is_dst) from a SortGraph's csr."""
     he = np.empty((len(iface), 2), dtype=np.int32)
@@ -284,6 +298,15 @@ def self_test(lib) -> None:
     assert np.all(np.einsum("ij,kj->ik", n, cube)[np.arange(12)[:, None], tris] + d[:, None] == 0), \
         "triangle_planes self-test: offsets"
     assert triangle_planes(cube, tris + 8, lib) is None, "triangle_planes self-test: bad index accepted"
+    # tet pairs: B is A moved by +2 x, C shares A's face x + y + z = 1
+    A = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    X = np.stack([A, A + [2, 0, 0], np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], float)])
+    i, j = np.array([0, 0, 0, 0]), np.array([1, 1, 2, 2])
+    r = [tet_pairs(X, i[:1], j[:1], direction=np.array([1.0, 0, 0]), lib=lib)[0],
+         tet_pairs(X, i[1:2], j[1:2], direction=np.array([0, 0, 1.0]), lib=lib)[0],
+         tet_pairs(X, i[2:3], j[2:3], eye=np.array([-3.0, -3, -3]), lib=lib)[0],
+         tet_pairs(X, i[3:], j[3:], eye=np.array([3.0, 3, 3]), lib=lib)[0]]
+    assert r == [-1, 0, -1, 1], f"tet_pairs self-test: {r}"
     h1, h2 = manifold_edge_pairs(tris, 8, lib)  # a closed surface: every edge twice, opposite
     assert len(h1) == 18 and np.all(tris.ravel()[h1] == tris[h2 // 3, (h2 % 3 + 1) % 3]), \
         "manifold_edge_pairs self-test"

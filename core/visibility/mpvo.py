@@ -309,12 +309,14 @@ def finish_order(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float
 
 
 def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: str = "convex",
-               resolve: bool = True) -> SortResult:
+               resolve: bool | str = True) -> SortResult:
     """Exact back-to-front order of the tets of ``graph`` for a perspective ``eye`` or an
     orthographic ``direction`` (from the viewer into the scene). ``mesh`` (optional)
     supplies cell ids; without it tet_ids equal the internal indices. ``resolve``: order
-    the cyclic groups that hold imaginary cells by ray windows (group_resolve.py); False
-    leaves every strongly connected group as MPVO meets it."""
+    the tets of the cyclic groups by their exact pairwise relation (tet_pairs.py), so that
+    only tets that really cycle stay groups; "windows" first eliminates the imaginary
+    cells by ray windows (group_resolve.py, the earlier method); False leaves every
+    strongly connected group as MPVO meets it."""
     t0 = time.perf_counter()
     if native.kernel() == "native":
         return _native_order(graph, eye, direction, mesh, method, t0, resolve)
@@ -325,20 +327,19 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
 
 
 def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy"):
-    """The finished order, with the cyclic groups that hold imaginary cells ordered by ray
-    windows first (group_resolve.py) and what still cycles by the exact relation of its
-    tets (tet_pairs.py), unless ``resolve`` is False."""
+    """The finished order, with the tets of every cyclic group ordered by their exact
+    relation (tet_pairs.py; "windows": after the ray windows of group_resolve.py), unless
+    ``resolve`` is False."""
     if resolve and node_groups:
-        from .group_resolve import resolve_groups
+        from .tet_pairs import order_groups
 
         if s is None:  # the native sort orients in C; the numpy orientation only when groups need it
             s = orient(graph, eye, direction)
-        seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
-        src = graph.__dict__.get("_tet_source")
-        if src is not None and node_groups:  # what still cycles: the exact pairwise relation
-            from .tet_pairs import refine_groups
+        if resolve == "windows":  # ray windows through the imaginary cells first
+            from .group_resolve import resolve_groups
 
-            seq, node_groups = refine_groups(src.points, src.tets, seq, node_groups, graph.n_tets, eye, direction)
+            seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
+        seq, node_groups = order_groups(graph, s, seq, node_groups, eye, direction)
     res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels)
     res.kernel = kernel
     return res
@@ -354,7 +355,7 @@ def _native_tables(graph: SortGraph):
     return t
 
 
-def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float, resolve: bool) -> SortResult:
+def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float, resolve) -> SortResult:
     """The same sort in one compiled call: orientation, in-degrees, a FIFO Kahn queue
     (a concatenation of the levels), and Tarjan's SCC on the cells left at a stall,
     its components emitted in topological order, each cyclic one contiguously."""

@@ -1,25 +1,29 @@
-"""Exact visibility relation between pairs of tets, and the groups it leaves cyclic.
+"""Exact visibility relation between pairs of tets, and the order it gives a cyclic group.
 
 A cyclic group of the sort is drawn per pixel, and its place in the order is already
-fixed by the condensation; inside it, an order is exact when it respects, for every pair
-of its tets, which one a ray meets first. For two convex cells with disjoint interiors
-that answer is the same along every ray through both, so one pairwise relation decides
-it: whether any view ray passes through both (separating axes of the two projections,
-or planes through the eye and an edge), and which side of a separating plane of the two
-tets the viewer is on (a face of either tet or a plane through an edge of each: the
-separating axes in 3-D). Groups of up to MAX_GROUP tets are reordered by that relation;
-only what still cycles in it (tets that really cycle, like the pinwheel sample) stays a
-group. The relation is a superset where in doubt (tets that interpenetrate, a tet seen
-from too close to project): both directions, so the pair stays in a group.
+fixed by the condensation; inside it, an order is exact when, along every ray, each tet of
+the group comes after the one behind it. Two such neighbours along a ray either share a
+face (an interface of the graph) or both have a boundary face (only imaginary cells lie
+between them). So the group's face interfaces plus the pairwise relation of its boundary
+tets order it. For two convex cells with disjoint interiors the pairwise answer is the
+same along every ray through both: whether any view ray passes through both (separating
+axes of the projections, or planes through the eye and an edge), and which side of a
+separating plane of the two tets the viewer is on (a face of either tet or a plane through
+an edge of each: the separating axes in 3-D). Only what still cycles (tets that really
+cycle, like the pinwheel sample) stays a group. The relation is a superset where in doubt
+(tets that interpenetrate, a tet seen from too close to project): both directions, so the
+pair stays in a group. ``native.tet_pairs`` is the C version of ``pair_codes``.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from .. import native
 from ..camera import view_vector
-from ..graph import condensation_order, expand_ranges
+from ..graph import condensation_order, expand_ranges, gather_ranges
+from .sortgraph import SortGraph
 
-MAX_GROUP = 4096   # tets per group refined by the pairwise relation (pairs: a sweep, not all)
+MAX_GROUP = 1 << 20  # tets per group ordered here (candidate pairs come from a sweep, not all pairs)
 REL_TOL = 1e-9     # separations thinner than this (relative to the mesh) count as touching
 CHUNK = 1 << 16    # pairs tested at a time
 
@@ -54,10 +58,11 @@ def candidate_pairs(X: np.ndarray, eye=None, direction=None):
     key, q, r = _bounds(X, eye, direction)
     wide = r >= np.pi  # unbounded (the eye in or next to it): paired with every other tet
     w, o = np.flatnonzero(wide), np.flatnonzero(~wide)
-    o = o[np.argsort(key[o], kind="stable")]
+    # intervals [key - r, key + r] sorted by their low end: j > i overlaps i while its low
+    # end is below i's high end (two centres within r_i + r_j differ by that much in key)
+    o = o[np.argsort(key[o] - r[o], kind="stable")]
     key, q, r = key[o], q[o], r[o]
-    reach = key + r + r.max() if len(r) else key
-    hi = np.searchsorted(key, reach, side="right")
+    hi = np.searchsorted(key - r, key + r, side="right")
     start = np.arange(len(key)) + 1
     n = np.maximum(hi - start, 0)
     i = np.repeat(np.arange(len(key)), n)
@@ -145,20 +150,31 @@ def front_of(A: np.ndarray, B: np.ndarray, eye=None, direction=None, tol: float 
     return np.where(sep, np.sign(s), 0).astype(np.int8)
 
 
+def pair_codes(X: np.ndarray, i: np.ndarray, j: np.ndarray, eye=None, direction=None, tol: float = 0.0):
+    """(k,) int8 per pair (i, j) of tets X (g, 4, 3): 0 no view ray through both, +1 j is in
+    front (a ray meets it first), -1 i is, 2 both orders (no plane separates them). The
+    numpy reference of native.tet_pairs."""
+    out = np.zeros(len(i), np.int8)
+    for a in range(0, len(i), CHUNK):  # bounded memory: (chunk, 44, 8) distances at a time
+        ii, jj = i[a:a + CHUNK], j[a:a + CHUNK]
+        hit = share_rays(X[ii], X[jj], eye, direction, tol)
+        f = front_of(X[ii[hit]], X[jj[hit]], eye, direction, tol)
+        out[a + np.flatnonzero(hit)] = np.where(f == 0, 2, f)
+    return out
+
+
 def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0):
     """Edges (behind, front) of the exact visibility relation among tets X (g, 4, 3):
     one per pair that shares a view ray, both directions where no plane separates the
     two (a superset, so such pairs stay together)."""
-    ci, cj = candidate_pairs(X, eye, direction)
-    parts = []
-    for a in range(0, len(ci), CHUNK):  # bounded memory: (chunk, 44, 8) distances at a time
-        i, j = ci[a:a + CHUNK], cj[a:a + CHUNK]
-        hit = share_rays(X[i], X[j], eye, direction, tol)
-        i, j = i[hit], j[hit]
-        parts.append((i, j, front_of(X[i], X[j], eye, direction, tol)))
-    i, j, f = (np.concatenate(x) for x in zip(*parts)) if parts else (np.zeros(0, np.int64),) * 2 + (np.zeros(0, np.int8),)
-    back = np.r_[i[f > 0], j[f < 0], i[f == 0], j[f == 0]]
-    front = np.r_[j[f > 0], i[f < 0], j[f == 0], i[f == 0]]
+    i, j = candidate_pairs(X, eye, direction)
+    if native.kernel() == "native":
+        f = native.tet_pairs(X, i, j, eye, direction, tol)
+    else:
+        f = pair_codes(X, i, j, eye, direction, tol)
+    both = f == 2
+    back = np.r_[i[f == 1], j[f == -1], i[both], j[both]]
+    front = np.r_[j[f == 1], i[f == -1], j[both], i[both]]
     return back, front
 
 
@@ -169,35 +185,64 @@ def _depth(c: np.ndarray, eye=None, direction=None) -> np.ndarray:
     return np.linalg.norm(c - np.asarray(eye, float), axis=1)
 
 
-def refine_groups(points: np.ndarray, tets: np.ndarray, seq: np.ndarray, node_groups: list, n_tets: int,
-                  eye=None, direction=None, max_group: int = MAX_GROUP):
-    """Reorder the tets of each cyclic group (node arrays, contiguous in ``seq``, nodes
-    below ``n_tets`` are tets) of at most ``max_group`` tets by the exact pairwise
-    relation. Returns (seq, groups): the new node order and the groups that still cycle
-    (their tets, still contiguous; larger groups as they were)."""
-    if not node_groups:
+def _inner_edges(graph: SortGraph, s: np.ndarray, t: np.ndarray, loc: np.ndarray):
+    """(behind, front) local indices of the interfaces joining two tets of t (loc: node ->
+    index in t, -1 elsewhere), oriented for the view (s: mpvo.orient)."""
+    ptr, iface, other, is_src = graph.csr
+    h = gather_ranges(ptr, t)
+    h = h[is_src[h] & (loc[other[h]] >= 0)]
+    e = iface[h]
+    sv = s[e]
+    e, fwd = e[sv != 0], sv[sv != 0] > 0
+    a, b = loc[graph.src[e]], loc[graph.dst[e]]
+    return np.where(fwd, a, b), np.where(fwd, b, a)
+
+
+def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: list, eye=None, direction=None,
+                 max_group: int = MAX_GROUP):
+    """Reorder the tets of each cyclic group of the sort exactly; only what really cycles
+    stays a group.
+
+    Along a ray, two tets of a group that follow each other either share a face (an
+    interface of the graph, oriented by s (e,), mpvo.orient) or both have a boundary face
+    (only imaginary cells lie between them): so those interfaces plus the pairwise
+    relation of the group's boundary tets order it (groups of up to ``max_group`` tets;
+    larger ones stay as they are). seq (n,): all nodes back to front, each group
+    contiguous. Returns (seq, groups): the new order and the groups that still cycle (tet
+    arrays, contiguous among the tets of seq)."""
+    src = graph.__dict__.get("_tet_source")
+    if not node_groups or src is None:
         return seq, node_groups
     kind, v = view_vector(eye, direction)
     eye, direction = (v, None) if kind == "eye" else (None, v)
-    pts = np.asarray(points, np.float64)
+    pts = np.asarray(src.points, np.float64)
     tol = REL_TOL * (float(np.linalg.norm(np.ptp(pts, axis=0))) or 1.0)
+    m = graph.n_tets
+    boundary = np.zeros(m, bool)
+    boundary[src.boundary_tet] = True
     seq = seq.copy()
     pos = np.empty(len(seq), np.int64)
     pos[seq] = np.arange(len(seq))
+    loc = np.full(graph.n_nodes, -1, np.int64)
     out = []
     for g in node_groups:  # a few groups per view
-        t = np.asarray(g)[np.asarray(g) < n_tets].astype(np.int64)
+        g = np.asarray(g)
+        t = g[g < m].astype(np.int64)
         if len(t) < 2 or len(t) > max_group:
             out.append(g)
             continue
-        back, front = pair_relation(pts[tets[t]], eye, direction, tol)
-        labels, levels = condensation_order(len(t), back, front)
+        loc[t] = np.arange(len(t))
+        back, front = _inner_edges(graph, s, t, loc)
+        loc[t] = -1
+        b = np.flatnonzero(boundary[t])
+        pb, pf = pair_relation(pts[src.tets[t[b]]], eye, direction, tol)
+        labels, levels = condensation_order(len(t), np.r_[back, b[pb]], np.r_[front, b[pf]])
         flat = np.concatenate(levels)
         rank = np.empty(len(flat), np.int64)
         rank[flat] = np.arange(len(flat))
         # inside what still cycles, far to near by centroid: a linear order that breaks the
         # cycles where few rays disagree (the image does not depend on it: drawn per pixel)
-        by = np.lexsort((-_depth(pts[tets[t]].mean(axis=1), eye, direction), rank[labels]))
+        by = np.lexsort((-_depth(pts[src.tets[t]].mean(axis=1), eye, direction), rank[labels]))
         seq[np.sort(pos[t])] = t[by]  # the group's tet positions, in the relation's order
         size = np.bincount(labels)
         members = np.argsort(labels, kind="stable")
