@@ -16,6 +16,11 @@ The ratios, and why they are what they are:
 - ``SLIVER_RATIO`` (1e-3): a triangle whose smallest altitude is below this fraction of a
   length tolerance has a plane set by rounding noise.
 - ``COPLANAR_COS`` (1 - 1e-6): unit normals this close are parallel (about 1.4e-3 rad).
+- ``CELL_DELTA_RATIO`` (1): a cell is convex when moving each vertex by at most this
+  fraction of the reflex tolerance could make it exactly convex (``geometry.convexity``):
+  the construction guarantees convexity to its reflex tolerance, not beyond.
+- ``ORIENT_ERRBOUND``: Shewchuk's static error bound of orient3d in float64 (doubled for
+  numpy's evaluation order): |computed - exact| <= this times the permanent.
 - ``DUST_RATIO`` (1e-6): slivers thinner than this fraction of the reflex tolerance are
   rounding debris of a split.
 """
@@ -33,6 +38,8 @@ DUST_RATIO = 1e-6
 MIN_VOLUME_RTOL = 1e-14   # pieces below this fraction of the container volume are slivers
 AREA_RTOL = 1e-9          # areas below this fraction of their face's are rounding, not contact
 VOLUME_RTOL = 1e-9        # relative tolerance of volume balances (exterior, merges)
+CELL_DELTA_RATIO = 1.0
+ORIENT_ERRBOUND = 2 * (7.0 + 56.0 * 2.0 ** -53) * 2.0 ** -53
 TINY = 1e-300             # guards divisions by a length, area or volume that may be 0
 
 
@@ -69,6 +76,11 @@ class Tolerance:
     @property
     def on_plane(self) -> float:
         return ON_PLANE_RTOL * self.scale
+
+    @property
+    def cell_delta(self) -> float:
+        """Vertex uncertainty allowed by the exact convexity test of a cell."""
+        return CELL_DELTA_RATIO * self.reflex
 
     @property
     def dust(self) -> float:
