@@ -13,6 +13,7 @@ import numpy as np
 
 from .contacts import on_container as triangles_on_container
 from .result import CUT, Convexification
+from ..geometry.convexity import cells_beyond
 from ..geometry.triangles import triangle_areas
 from ..graph import pair_join, expand_ranges
 
@@ -20,6 +21,7 @@ UNIT_RTOL = 1e-9        # face normals are unit length to this
 PROBE_RTOL = 1e-6       # a seam probe sits this far (times the diagonal) in front of a triangle
 AREA_FLOOR_RTOL = 1e-12  # area differences below this times the diagonal squared are rounding
 BALANCE_FACTOR = 10     # area balances hold to this times gtol
+CONVEX_RTOL = 1e-6      # vertex uncertainty (times the diagonal) the exact convexity test grants
 
 
 def _rows(offsets: np.ndarray) -> np.ndarray:
@@ -139,28 +141,18 @@ def container_volume(mesh, kind: str) -> float:
     return float(np.prod(ext))
 
 
-def _check_convex(conv, vcell, tol) -> list[str]:
-    """Every vertex of a cell behind (or on) every face plane of that cell; a cell its face
-    planes flag is judged by its hull (see below)."""
-    verts, planes, n = conv.verts, conv.face_planes, conv.n_cells
-    fi, vi = pair_join(conv.face_cell, vcell)
-    dist = np.einsum("ij,ij->i", planes[fi, :3], verts[vi]) + planes[fi, 3]
-    bad = dist > tol
-    if not bad.any():
+def _check_convex(conv, scale) -> list[str]:
+    """Every cell convex by the exact test (``geometry.convexity``): no vertex beyond any of
+    its triangles' planes by more than moving vertices ``CONVEX_RTOL`` of the diagonal could
+    explain, decided exactly. A failure reports its size: hull volume minus cell volume."""
+    bad = np.flatnonzero(cells_beyond(conv.verts, conv.tris, conv.cell_vert_offsets, conv.cell_tri_offsets,
+                                      CONVEX_RTOL * scale))
+    if not len(bad):
         return []
-    # A face made of a few rounding slivers has a plane set by noise, and the plane of a
-    # tiny tilted triangle sweeps far past a dent a micron deep: a cell flagged by its
-    # face planes is not convex only if its surface reaches more than tol inside its hull,
-    # or its hull holds more than a tol-thin layer over its surface
-    flagged = np.unique(conv.face_cell[fi[bad]])
-    area = np.bincount(_rows(conv.cell_tri_offsets), weights=triangle_areas(verts, conv.tris), minlength=n)[flagged]
-    defect = hull_defects(conv, flagged)
-    depth = hull_depths(conv, flagged)
-    real = (depth > tol) | (defect > tol * area)
-    if not real.any():
-        return []
-    return [f"{int(real.sum())} cells are not convex (their surface up to {depth[real].max():.3g} "
-            f"inside their hull, hull volume exceeding the cell's by up to {defect[real].max():.3g})"]
+    defect = hull_defects(conv, bad)  # the few failing cells
+    rel = defect / np.maximum(conv.cell_volume[bad], 1e-300)
+    return [f"{len(bad)} cells are not convex (hull volume exceeding the cell's by up to {defect.max():.3g}, "
+            f"{rel.max():.3g} of the cell's volume)"]
 
 
 def _check_faces(conv, tol, scale, gtol):
@@ -292,7 +284,7 @@ def check_convexification(mesh, conv: Convexification, rtol: float = 1e-9, gtol:
     if np.any(np.abs(nrm - 1) > UNIT_RTOL):
         problems.append(f"{int(np.sum(np.abs(nrm - 1) > UNIT_RTOL))} face normals are not unit length")
     vcell = _rows(conv.cell_vert_offsets)
-    problems += _check_convex(conv, vcell, tol)
+    problems += _check_convex(conv, scale)
     face_problems, area = _check_faces(conv, tol, scale, gtol)
     problems += face_problems
     problems += _check_volumes(conv, area, want, cvol, rtol)

@@ -12,7 +12,7 @@ split tree, so the loop ends.
 """
 from __future__ import annotations
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import numpy as np
 from .cut_selection import convexity_violators, reflex_edges, score_planes
 from ..geometry.hull import hull_gap
@@ -20,9 +20,10 @@ from .merging import merge_convex_neighbours, merge_thin_cells
 from .exterior import Exterior, exterior_volume
 from .labels import BEHIND, FRONT, LabelScheme, Piece
 from ..geometry.manifold_io import group_shells, to_manifold
-from ..geometry.surfaces import hole_triangles, surface_volume
+from ..geometry.surfaces import concatenate_pieces, hole_triangles, surface_volume
 from ..geometry.tolerance import REFLEX_RTOL, SNAP_RTOL, TINY, Tolerance  # noqa: F401 (re-exported)
 from ..geometry.triangles import triangle_planes
+from ..geometry.convexity import cells_beyond, surface_violations
 from .result import Convexification
 from .assembly import build_convexification
 from ..mesh.tetmesh import TetMesh
@@ -52,13 +53,15 @@ DEGENERATE_NORM = 1e-12  # |n1 - n2| below this: the two unit normals agree, no 
 class CutSettings:
     """What every cut of one run needs: tol (reflex/convexity distance), eps (snap
     distance), min_vol (pieces at most this big are slivers), radius (half-space boxes
-    reach beyond every piece) and the label scheme."""
+    reach beyond every piece), the label scheme and, in the repair pass, delta (the vertex
+    uncertainty of the exact convexity test that decides when a piece is a cell)."""
 
     tol: float
     eps: float
     min_vol: float
     radius: float
     labels: LabelScheme
+    delta: float | None = None  # set in the repair pass: pieces are judged by the exact test
 
 
 def _components(man, label: int, min_vol: float):
@@ -119,10 +122,11 @@ def _side_ok(kids, n, d, eps, facing):
     return True
 
 
-def _measure(verts, tris, tol):
+def _measure(verts, tris, tol, delta=None):
     """What every accepted cut must reduce: (reflex edges, plus the edges of islands inside
     the piece, 0), or for a piece without either (0, triangles with a vertex in front of
-    their plane: a pinched piece)."""
+    their plane: a pinched piece). With ``delta`` the second figure is the exact test's
+    (``geometry.convexity``): (0, 0) then means the piece is convex by that test."""
     r = int(reflex_edges(verts, tris, tol)[2].sum())
     holes = hole_triangles(verts, tris)
     if len(holes):
@@ -131,6 +135,8 @@ def _measure(verts, tris, tol):
         return (r + (3 * len(holes)) // 2, 0)
     if r:
         return (r, 0)
+    if delta is not None:
+        return (0, len(surface_violations(verts, tris, delta)))
     # No reflex edge is not yet convex: a pinch (coincident copies of a vertex), or many
     # bends each below the tolerance adding up over small triangles. The brute-force check
     # catches both; big pieces only get it when pinched (they are cut further anyway).
@@ -183,12 +189,12 @@ def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow
             # one side is a zero-volume sliver (a reflex edge barely above the tolerance):
             # dropping it is progress only when what remains has a smaller measure
             only = kf or kb
-            if len(only) != 1 or _measure(only[0].verts, only[0].tris, tol) >= n_reflex:
+            if len(only) != 1 or _measure(only[0].verts, only[0].tris, tol, cfg.delta) >= n_reflex:
                 return None
         if not (_side_ok(kf, n, d, eps, -1.0) and _side_ok(kb, n, d, eps, 1.0)):
             continue
         kids = kf + kb
-        counts = [_measure(kid.verts, kid.tris, tol) for kid in kids]
+        counts = [_measure(kid.verts, kid.tris, tol, cfg.delta) for kid in kids]
         worst = max(counts)
         if worst > n_reflex or (worst == n_reflex and not allow_equal):
             continue
@@ -274,6 +280,8 @@ def _candidate_tiers(piece: Piece, cfg: CutSettings, rng, k: int, reflex_bonus: 
     pool = np.unique(np.concatenate([t1[refl], t2[refl]]))
     if len(pool) == 0:
         pool = convexity_violators(verts, tris, cfg.tol)
+    if len(pool) == 0 and cfg.delta is not None:  # what the exact test objects to
+        pool = surface_violations(verts, tris, cfg.delta)
     if len(pool) == 0:  # convex shells around an island: planes of the island's faces
         pool = hole_triangles(verts, tris)
     n, d, _ = triangle_planes(verts, tris)
@@ -328,6 +336,67 @@ class _Progress:
         stack.extend((kid, cnt, stall + 1 if stalled and cnt == n_reflex else stall) for kid, cnt in zip(kids, counts))
 
 
+def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, lookahead, max_elongation,
+                progress, should_cancel, total):
+    """The one loop, over pieces: cut each non-convex piece on ``stack`` until its parts are
+    cells (``run.cells``); slivers the cuts leave go to ``run.slivers``."""
+    while stack:
+        if should_cancel is not None and should_cancel():
+            raise ConvexifyCancelled("convexification cancelled")
+        piece, n_reflex, stall = stack.pop()
+        if n_reflex == (0, 0):
+            plane = elongation_plane(piece.verts, max_elongation) if max_elongation else None
+            result = None if plane is None else _try_cut(piece, plane, cfg, n_reflex, run.n_cuts, allow_equal=True)
+            if result is not None:  # convex pieces of a convex piece: still convex
+                run.add_cut(plane, result, stack, n_reflex, stall, stalled=False)
+                continue
+            run.add_cell(piece)
+            if progress is not None:
+                progress(min(run.done_vol / total, 1.0),
+                         f"{len(run.cells)} cells, {run.n_cuts} cuts, {run.rejected} rejected, {run.stuck} stuck")
+            continue
+        result = None
+        for planes, counted, allow_equal in _candidate_tiers(piece, cfg, rng, k, reflex_bonus, stall):
+            result, chosen, rejections = _first_accepted(piece, planes, cfg, n_reflex, run.n_cuts, allow_equal,
+                                                         lookahead)
+            run.rejected += rejections if counted else 0
+            if result is not None:
+                break
+        if result is None:
+            # no plane helps (a sliver whose reflex edges sit at the tolerance): keep it as
+            # a cell and count it; the repair pass and check_convexification see such cells
+            run.stuck += 1
+            run.add_cell(piece)
+            continue
+        run.add_cut(chosen, result, stack, n_reflex, stall, stalled=allow_equal)
+
+
+def nonconvex_pieces(cells, delta: float) -> np.ndarray:
+    """(n,) which cells fail the exact convexity test at vertex uncertainty ``delta``, all
+    cells' arrays at once."""
+    if not cells:
+        return np.zeros(0, dtype=bool)
+    verts, tris, _, vo, to, _ = concatenate_pieces(cells)
+    return cells_beyond(verts, tris, vo, to, delta)
+
+
+def _repair(cells, cfg: CutSettings, run: _Progress, loop: dict):
+    """Cells that fail the exact convexity test (slivers no neighbour took, pieces the
+    loop's reflex-edge measure passed) are cut again, now judged by that test and with no
+    sliver floor, so every part is a cell of its own or cut further; what is still thin is
+    merged where a union passes. Returns (cells, merged count)."""
+    bad = nonconvex_pieces(cells, cfg.delta)
+    if not bad.any():
+        return cells, 0
+    keep = [c for c, b in zip(cells, bad) if not b]
+    stack = [(c, _measure(c.verts, c.tris, cfg.tol, cfg.delta), 0) for c, b in zip(cells, bad) if b]  # the few bad
+    run.cells, run.slivers = [], []
+    _cut_pieces(stack, replace(cfg, min_vol=0.0), run, **loop)
+    fixed, merged = merge_thin_cells(keep + run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, loop["should_cancel"],
+                                     delta=cfg.delta)
+    return fixed, merged
+
+
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
               progress=None, should_cancel=None, reflex_bonus: bool = True,
               ext: Exterior | None = None, max_elongation: float | None = None,
@@ -364,40 +433,18 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
     stack = [(p, _measure(p.verts, p.tris, cfg.tol), 0) for p in reversed(ext.pieces)]
     run = _Progress()
     total = max(ext.volume, TINY)
-    while stack:  # the one loop: over pieces
-        if should_cancel is not None and should_cancel():
-            raise ConvexifyCancelled("convexification cancelled")
-        piece, n_reflex, stall = stack.pop()
-        if n_reflex == (0, 0):
-            plane = elongation_plane(piece.verts, max_elongation) if max_elongation else None
-            result = None if plane is None else _try_cut(piece, plane, cfg, n_reflex, run.n_cuts, allow_equal=True)
-            if result is not None:  # convex pieces of a convex piece: still convex
-                run.add_cut(plane, result, stack, n_reflex, stall, stalled=False)
-                continue
-            run.add_cell(piece)
-            if progress is not None:
-                progress(min(run.done_vol / total, 1.0),
-                         f"{len(run.cells)} cells, {run.n_cuts} cuts, {run.rejected} rejected, {run.stuck} stuck")
-            continue
-        result = None
-        for planes, counted, allow_equal in _candidate_tiers(piece, cfg, rng, k, reflex_bonus, stall):
-            result, chosen, rejections = _first_accepted(piece, planes, cfg, n_reflex, run.n_cuts, allow_equal,
-                                                         lookahead)
-            run.rejected += rejections if counted else 0
-            if result is not None:
-                break
-        if result is None:
-            # no plane helps (a sliver whose reflex edges sit at the tolerance): keep it as
-            # a cell and count it; check_convexification reports such cells
-            run.stuck += 1
-            run.add_cell(piece)
-            continue
-        run.add_cut(chosen, result, stack, n_reflex, stall, stalled=allow_equal)
-    cells, merged = merge_thin_cells(run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, should_cancel)
-    cut_planes = np.array(run.cut_planes).reshape(-1, 4)
+    loop = dict(rng=rng, k=k, reflex_bonus=reflex_bonus, lookahead=lookahead, max_elongation=max_elongation,
+                progress=progress, should_cancel=should_cancel, total=total)
+    _cut_pieces(stack, cfg, run, **loop)
+    delta = tolerance.cell_delta  # merges and the repair pass keep every cell convex by the exact test
+    cells, merged = merge_thin_cells(run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, should_cancel, delta)
     if merge_convex and max_elongation is None:  # merging would undo the elongation splits
-        cells, more = merge_convex_neighbours(cells, cfg.tol, cfg.labels.cut_base, cut_planes, should_cancel)
+        cells, more = merge_convex_neighbours(cells, cfg.tol, cfg.labels.cut_base, np.array(run.cut_planes).reshape(-1, 4),
+                                              should_cancel, delta)
         merged += more
+    cells, more = _repair(cells, replace(cfg, delta=delta), run, loop)
+    merged += more
+    cut_planes = np.array(run.cut_planes).reshape(-1, 4)
     conv = build_convexification(
         mesh, ext, cells, cut_base=cfg.labels.cut_base, n_cuts=run.n_cuts, seconds=0.0, candidates=k, seed=seed,
         rejected=run.rejected, stuck=run.stuck, tol=cfg.tol, cut_planes=cut_planes,

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cut_selection import convexity_violators, reflex_edges
+from ..geometry.convexity import is_convex_exact
 from .labels import LabelScheme, Piece
 from ..geometry.hull import hull_gap
 from ..geometry.manifold_io import from_manifold, to_manifold
@@ -32,11 +33,14 @@ def cell_thickness(verts: np.ndarray, tris: np.ndarray) -> float:
     return 2.0 * surface_volume(verts, tris) / max(area, TINY)
 
 
-def is_convex_within(verts: np.ndarray, tris: np.ndarray, tol: float) -> bool:
-    """No reflex edge and no vertex more than ``tol`` in front of a solid triangle's plane."""
+def is_convex_within(verts: np.ndarray, tris: np.ndarray, tol: float, delta: float | None = None) -> bool:
+    """No reflex edge and no vertex more than ``tol`` in front of a solid triangle's plane;
+    with ``delta``, also convex by the exact test at that vertex uncertainty."""
     if reflex_edges(verts, tris, tol)[2].any():
         return False
-    return len(convexity_violators(verts, tris, tol)) == 0
+    if len(convexity_violators(verts, tris, tol)):
+        return False
+    return delta is None or is_convex_exact(verts, tris, delta)
 
 
 def _cell_measures(cells, cut_base):
@@ -57,12 +61,13 @@ def _cell_measures(cells, cut_base):
     return 2.0 * vol / np.maximum(area, TINY), vol, lo, hi, cut_ids, pairs
 
 
-def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_cancel=None):
+def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_cancel=None, delta=None):
     """Merge every cell thinner than ``tol``, and every sliver (a piece too small to cut that
     the cutting loop set aside), into an adjacent cell when their union is one closed piece,
     convex within ``tol``. A sliver no cell takes stays a cell of its own: only dust is
     dropped. Returns (cells, merged count). The loop runs over the thin cells and slivers
-    only (a few percent of the cells); a merged cell that is still thin is tried again."""
+    only (a few percent of the cells); a merged cell that is still thin is tried again.
+    With ``delta`` a union must also pass the exact convexity test (``is_convex_within``)."""
     # dust: shells a millionth of the tolerance thick are rounding debris of a split, with
     # neither volume nor a face anything could sort against (dropping more than that loses
     # boundary coverage: measured on fea_bracket_kiefer)
@@ -113,7 +118,7 @@ def merge_thin_cells(cells: list, tol: float, cut_base: int, slivers=(), should_
             v, t, lab = from_manifold(union, -1)
             if (lab < 0).any() or abs(surface_volume(v, t) - vol[w] - vol[x]) > VOLUME_RTOL * max(vol[x], TINY) + tol ** 3:
                 continue  # the union made new faces or lost volume: not a clean merge
-            if is_convex_within(v, t, tol):
+            if is_convex_within(v, t, tol, delta):
                 best = (int(x), Piece(v, t, lab))
                 break
         if best is None:
@@ -210,13 +215,15 @@ def _matching(rows, score):
     return np.flatnonzero(take)
 
 
-def merge_convex_neighbours(cells: list, tol: float, cut_base: int, cut_planes: np.ndarray, should_cancel=None):
+def merge_convex_neighbours(cells: list, tol: float, cut_base: int, cut_planes: np.ndarray, should_cancel=None,
+                            delta=None):
     """Merge cells across their cut faces while the union stays convex within ``tol``
     (Hertel and Mehlhorn's idea for convex partitions: a cut that separates two pieces
     whose union is convex was not needed). In rounds: every pair of cells on the two sides
     of a cut is tested at once (``_union_convex``), a matching of the passing pairs is
     merged by an exact manifold3d union, and a union that is not one closed convex piece
-    conserving volume and labels is not taken. Returns (cells, merged count)."""
+    conserving volume and labels is not taken (with ``delta``: nor one failing the exact
+    convexity test). Returns (cells, merged count)."""
     cells = [Piece(*c) for c in cells]
     scheme = LabelScheme(0, cut_base)  # only the cut labels are decoded here
     cut_planes = np.asarray(cut_planes, dtype=np.float64).reshape(-1, 4)
@@ -253,7 +260,7 @@ def merge_convex_neighbours(cells: list, tol: float, cut_base: int, cut_planes: 
                 # a flat L-shaped union shows no reflex edge and no solid violator: its
                 # hull's surface does (hull_gap, as the cutting loop asks small pieces)
                 if not (lab < 0).any() and abs(surface_volume(v, t) - vol[a] - vol[b]) <= VOLUME_RTOL * max(
-                        vol[a] + vol[b], TINY) + tol ** 3 and is_convex_within(v, t, tol) \
+                        vol[a] + vol[b], TINY) + tol ** 3 and is_convex_within(v, t, tol, delta) \
                         and hull_gap(v, t, tol) <= tol:
                     cells[a] = Piece(v, t, lab)
                     alive[b] = False

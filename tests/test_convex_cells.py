@@ -1,0 +1,84 @@
+"""Every imaginary cell is convex by the exact test, and cells plus tets fill the hull exactly:
+checked against truths computed apart from the construction (rational arithmetic on every
+(triangle, vertex) pair, exact hull volumes)."""
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from tetra_convexify.core.convexify.check import hull_defects
+from tetra_convexify.core.convexify.cutting import convexify, local_mesh
+from tetra_convexify.core.geometry.tolerance import Tolerance
+from tetra_convexify.core.geometry.triangles import triangle_areas
+from tetra_convexify.sample_scenes.gen_blocks import make_voxel_mesh
+from tetra_convexify.sample_scenes.generators import make_sample
+
+
+def rational_excess(a, b, c, p, delta):
+    """front - R' in Fractions: front = ((b-a) x (c-a)).(p-a); R' bounds the change of front
+    when each vertex moves by delta, with L1 norms (>= Euclidean), so R' >= the allowance."""
+    a, b, c, p = ([Fraction(float(x)) for x in q] for q in (a, b, c, p))
+    u, v, w = ([q[i] - p[i] for i in range(3)] for q in (a, b, c))
+    cross = lambda x, y: (x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0])  # noqa
+    l1 = lambda x: sum(abs(t) for t in x)  # noqa: E731
+    vxw = cross(v, w)
+    front = -(u[0] * vxw[0] + u[1] * vxw[1] + u[2] * vxw[2])
+    d = Fraction(delta)
+    r = 2 * d * (l1(vxw) + l1(cross(w, u)) + l1(cross(u, v))) + 4 * d * d * (l1(u) + l1(v) + l1(w)) + 8 * d ** 3
+    return front - r
+
+
+def cells_in_local_frame(mesh, conv):
+    local, frame = local_mesh(mesh)
+    return local, conv.in_frame(frame, to_file=False)
+
+
+def assert_fills_the_hull(mesh, conv):
+    total = conv.cell_volume.sum() + mesh.volume
+    assert abs(total - mesh.hull_volume) <= 1e-9 * mesh.hull_volume
+
+
+def assert_convex_by_hulls(local, lc, delta):
+    """Exact hull volume minus cell volume within what a delta-thin layer over the cell holds."""
+    area = np.bincount(np.repeat(np.arange(lc.n_cells), np.diff(lc.cell_tri_offsets)),
+                       weights=triangle_areas(lc.verts, lc.tris), minlength=lc.n_cells)
+    defect = hull_defects(lc, np.arange(lc.n_cells))
+    assert np.all(defect <= 4 * delta * area + 1e-12 * lc.cell_volume), defect.max()
+
+
+def jittered(seed):
+    mask = np.random.default_rng(10 + seed).random((4, 4, 3)) < 0.8
+    return make_voxel_mesh(mask, jitter=0.12, seed=seed)
+
+
+@pytest.mark.parametrize("make", [lambda: make_sample("pinwheel_bars"), lambda: jittered(1), lambda: jittered(2)],
+                         ids=["pinwheel_bars", "jittered1", "jittered2"])
+def test_every_cell_convex_in_rational_arithmetic_and_cells_fill_the_hull(make):
+    mesh = make()
+    conv = convexify(mesh, candidates=5, seed=0)
+    assert conv.n_cells > 0
+    assert_fills_the_hull(mesh, conv)
+    local, lc = cells_in_local_frame(mesh, conv)
+    delta = Tolerance(float(np.linalg.norm(np.ptp(local.points, axis=0)))).cell_delta
+    for c in range(lc.n_cells):  # brute force over every (triangle, vertex) pair: small meshes only
+        v, t = lc.cell_verts(c), lc.cell_triangles(c)
+        for tri in t:
+            for p in v:
+                assert rational_excess(v[tri[0]], v[tri[1]], v[tri[2]], p, delta) <= 0, c
+    assert_convex_by_hulls(local, lc, delta)
+
+
+@pytest.mark.slow
+def test_fea_bracket_cells_all_convex_and_fill_the_hull(shared_data):
+    """Before the repair pass two sliver cells of this mesh (k = 20) were not convex: their
+    surface up to 0.006 of the diagonal inside their hulls."""
+    from tetra_convexify.core.geometry.convexity import cells_beyond
+    from tetra_convexify.core.mesh.readers import read_mesh
+
+    mesh = read_mesh(shared_data / "fea_bracket_kiefer" / "fea_bracket_kiefer.off")
+    conv = convexify(mesh, candidates=20, seed=0)
+    assert_fills_the_hull(mesh, conv)
+    local, lc = cells_in_local_frame(mesh, conv)
+    delta = Tolerance(float(np.linalg.norm(np.ptp(local.points, axis=0)))).cell_delta
+    assert not cells_beyond(lc.verts, lc.tris, lc.cell_vert_offsets, lc.cell_tri_offsets, delta).any()
+    assert_convex_by_hulls(local, lc, delta)
