@@ -59,7 +59,8 @@ def run(mesh, label, ks, exterior="hull", check=False, heuristics=("paper", "our
                 "imaginary_pct_of_tets": round(100.0 * conv.n_cells / mesh.n_tets, 2),
                 "faces_per_cell": round(conv.faces_per_cell, 2), "cuts": conv.cuts, "merged": conv.merged_cells,
                 "stuck": conv.stuck_cells, "nonconvex_exact": nc["exact"], "max_depth_rel": float(f"{nc['max_depth']:.3g}"),
-                "nonconvex_hull_excess": nc["hull_excess"], "seconds": round(sec, 2),
+                "nonconvex_hull_excess": nc["hull_excess"], "nonconvex_beyond_delta": nc["beyond_delta"],
+                "seconds": round(sec, 2),
             }
             if check:
                 row["problems"] = check_convexification(mesh, conv)

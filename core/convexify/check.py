@@ -356,9 +356,11 @@ def nonconvex_summary(mesh, conv: Convexification, rel_volume: float = 1e-3, abs
     error bound: ``convexity_violations``), with the deepest such vertex relative to the
     diagonal (``max_depth``); and ``hull_excess``, cells whose exact convex hull exceeds
     them by more than ``rel_volume`` of their volume and ``abs_volume_rtol`` of the
-    diagonal cubed (what a glTF consumer that takes hulls would see)."""
+    diagonal cubed (what a glTF consumer that takes hulls would see); ``beyond_delta``, cells
+    failing the exact test with the vertex uncertainty ``CONVEX_RTOL`` of the diagonal
+    (the checker's test: what the construction guarantees)."""
     if conv.n_cells == 0:
-        return {"exact": 0, "max_depth": 0.0, "hull_excess": 0}
+        return {"exact": 0, "max_depth": 0.0, "hull_excess": 0, "beyond_delta": 0}
     from .cutting import local_mesh
 
     local, frame = local_mesh(mesh)
@@ -368,4 +370,6 @@ def nonconvex_summary(mesh, conv: Convexification, rel_volume: float = 1e-3, abs
     bad = np.flatnonzero(depth > 0)
     defect = hull_defects(lc, bad) if len(bad) else np.zeros(0)
     excess = (defect > rel_volume * lc.cell_volume[bad]) & (defect > abs_volume_rtol * scale ** 3)
-    return {"exact": int(len(bad)), "max_depth": float(depth.max() / scale), "hull_excess": int(excess.sum())}
+    beyond = cells_beyond(lc.verts, lc.tris, lc.cell_vert_offsets, lc.cell_tri_offsets, CONVEX_RTOL * scale)
+    return {"exact": int(len(bad)), "max_depth": float(depth.max() / scale), "hull_excess": int(excess.sum()),
+            "beyond_delta": int(beyond.sum())}
