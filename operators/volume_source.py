@@ -180,6 +180,7 @@ def make_source(ob):
     mesh = display_mesh(ob)
 
     from ..core.visibility.background import BackgroundSorter
+    from ..core.visibility.reuse import ReusedSort
 
     state = {}
 
@@ -190,14 +191,17 @@ def make_source(ob):
             return object_sort(bpy.data.objects.get(name), **view)
         if "sorter" not in state:  # inputs fixed for this source (a change makes a new one)
             inputs = _sort_inputs(bpy.data.objects.get(name))
-            state["sorter"] = BackgroundSorter(lambda v: _timed_sort(name, *inputs, v))
+            timed = lambda v: _timed_sort(name, *inputs, v)  # noqa: E731
+            if inputs[0] == "convex":  # a view with the last view's plane signs keeps its order
+                timed = state["reuse"] = ReusedSort(inputs[2], timed)
+            state["sorter"] = BackgroundSorter(timed)
         sorter = state["sorter"]
         res = sorter.request(tuple(np.round(e, 12)), view)
         if not sorter.idle():  # the last order is drawn meanwhile: redraw when the new one is in
             _watch(sorter)
         return res
 
-    sort.state = state  # the sorter, for tests and final renders
+    sort.state = state  # the sorter (and the reuse counts), for tests and final renders
     from . import preferences
 
     prefs = preferences.get()
@@ -215,22 +219,21 @@ def _use_worker() -> bool:
     return not bpy.app.background
 
 
-_watched: list = []
+_watched: dict = {}  # sorter -> its generation when first watched
 
 
 def _watch(sorter):
-    if sorter not in _watched:
-        _watched.append(sorter)
+    _watched.setdefault(sorter, sorter.generation)
     if not bpy.app.timers.is_registered(_poll_sorters):
         bpy.app.timers.register(_poll_sorters, first_interval=0.02)
 
 
 def _poll_sorters():
-    """Main-thread timer: redraw once a background sort has finished."""
+    """Main-thread timer: redraw once a background sort has finished with a new order
+    (a reused one is what is drawn already)."""
     done = [s for s in _watched if s.idle()]
-    for s in done:
-        _watched.remove(s)
-    if done:
+    new = [s for s in done if s.generation != _watched.pop(s)]
+    if new:
         _redraw_views()
     return 0.02 if _watched else None
 

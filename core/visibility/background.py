@@ -5,6 +5,8 @@ synchronously (there is nothing to draw before), later with a ``LiveResult`` tha
 the last finished order while the worker sorts the newest requested view. Views asked
 for while the worker is busy are coalesced: only the latest one is sorted next. The
 compiled sort releases the GIL (ctypes), so the UI thread keeps running meanwhile.
+A ``sort`` that hands back its previous result (reuse.ReusedSort) leaves ``generation``
+as it is, so the caller knows there is nothing new to redraw.
 No bpy here: the caller gathers everything the sort needs on the main thread.
 """
 from __future__ import annotations
@@ -37,6 +39,7 @@ class BackgroundSorter:
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
         self.live = LiveResult(self)
+        self.generation = 0  # bumped when a new result object comes in (a reused one is not new)
 
     # ---- the caller's (main thread's) side
     def request(self, key, eye):
@@ -101,6 +104,7 @@ class BackgroundSorter:
                 res, err = None, e
             with self._cv:
                 if err is None:
+                    self.generation += res is not self._result
                     self._result, self._result_key = res, key
                 else:
                     self._error = err

@@ -44,6 +44,9 @@ class SortResult:
     levels: int = 0
     n_imaginary: int = 0
     kernel: str = "numpy"  # which path sorted: "native" (core/native) or "numpy"
+    # cyclic groups handed to ray-window resolution (group_resolve.py): their order depends
+    # on the eye's exact position, not only on the interface signs (reuse.py needs 0)
+    resolved_groups: int = 0
 
 
 class SortKernel:
@@ -327,14 +330,19 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
 def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy"):
     """The finished order, with the cyclic groups that hold imaginary cells ordered by ray
     windows first (group_resolve.py) unless ``resolve`` is False."""
+    resolved = 0
     if resolve and node_groups:
         from .group_resolve import resolve_groups
 
         if s is None:  # the native sort orients in C; the numpy orientation only when groups need it
             s = orient(graph, eye, direction)
+        # every group holding an imaginary cell may be reordered per eye (a superset of
+        # what resolve_groups picks: counting too many only costs a re-sort)
+        resolved = sum(1 for g in node_groups if (g >= graph.n_tets).any())  # per group, not per cell
         seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
     res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels)
     res.kernel = kernel
+    res.resolved_groups = resolved
     return res
 
 
