@@ -10,7 +10,7 @@ from bpy_extras.io_utils import ImportHelper
 
 from ..core.errors import MeshError
 from ..core.mesh.readers import SUPPORTED_EXTENSIONS, MeshWarning, read_mesh
-from .tetra_object import create_object
+from .tetra_object import create_object, create_or_nothing, select_only
 from .safety import reported
 
 GLOB = ";".join(f"*{e}" for e in SUPPORTED_EXTENSIONS + (".pvd", ".series"))
@@ -18,28 +18,6 @@ GLOB = ";".join(f"*{e}" for e in SUPPORTED_EXTENSIONS + (".pvd", ".series"))
 
 def _one_line(text) -> str:
     return str(text).replace("\n", "\\n").replace("\r", "\\r")
-
-
-def _create_or_nothing(context, mesh, name, field):
-    """create_object, or on failure remove whatever it had added to bpy.data and re-raise."""
-    before_meshes, before_objects = set(bpy.data.meshes), set(bpy.data.objects)
-    try:
-        return create_object(context, mesh, name, field)
-    except Exception:
-        for ob in set(bpy.data.objects) - before_objects:
-            bpy.data.objects.remove(ob)
-        for me in set(bpy.data.meshes) - before_meshes:
-            bpy.data.meshes.remove(me)
-        raise
-
-
-def select_only(context, objects):
-    """Select exactly ``objects`` and make the last one active."""
-    for ob in context.view_layer.objects.selected:
-        ob.select_set(False)
-    for ob in objects:
-        ob.select_set(True)
-    context.view_layer.objects.active = objects[-1]
 
 
 class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
@@ -59,9 +37,16 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
                                         ("RELATIVE", "Relative paths", "Keep the step files next to the .blend and read them when needed (small .blend)")],
                                  default="PACKED")
 
+    def invoke(self, context, event):
+        # a drop onto the viewport (IO_FH_tetra) sets the path: confirm the options in a
+        # popup; from the menu, the file browser
+        return self.invoke_popup(context)
+
     @reported
     def execute(self, context):
         paths = [os.path.join(self.directory, f.name) for f in self.files if f.name] if self.files and self.directory else [self.filepath]
+        series = [p for p in paths if _wants_series(self, p)]
+        paths = [p for p in paths if p not in series]
         wm = context.window_manager
         wm.progress_begin(0, 100)
         imported = []
@@ -69,11 +54,6 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
             step = 100 / max(len(paths), 1)
             for k, path in enumerate(paths):
                 wm.progress_update(int(k * step))  # reading takes most of a file's time
-                if _wants_series(self, path):
-                    ob = _import_series(self, context, path)
-                    if ob is not None:
-                        imported.append(ob)
-                    continue
                 try:
                     with warnings.catch_warnings(record=True) as caught:
                         warnings.simplefilter("always", MeshWarning)
@@ -90,7 +70,7 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
                 wm.progress_update(int((k + 0.7) * step))
                 name = os.path.splitext(os.path.basename(path))[0]
                 try:
-                    ob = _create_or_nothing(context, mesh, name, self.field or None)
+                    ob = create_or_nothing(create_object, context, mesh, name, self.field or None)
                 except Exception as e:  # the scene stays as it was
                     self.report({"ERROR"}, _one_line(f"{path}: could not import: {type(e).__name__}: {e}"))
                     continue
@@ -104,8 +84,13 @@ class IMPORT_MESH_OT_tetra(bpy.types.Operator, ImportHelper):
                                       f"{len(mesh.boundary_faces)} boundary faces" + (f" ({', '.join(extra)})" if extra else ""))
         finally:
             wm.progress_end()
+        loading = False
+        if series:  # inline in background; else a modal operator reads them and makes the objects
+            obs = _import_series(self, context, series)
+            loading = obs is None
+            imported += obs or []
         if not imported:
-            return {"CANCELLED"}
+            return {"FINISHED"} if loading else {"CANCELLED"}
         select_only(context, imported)
         return {"FINISHED"}
 
@@ -116,20 +101,29 @@ def _wants_series(op, path) -> bool:
     return bool(op.sequence) or is_series_file(path)
 
 
-def _import_series(op, context, path):
-    """One object for the whole series (operators/series.py); errors as reports."""
-    from ..core.mesh.series import SeriesCancelled
-    from .series import import_series
+def _import_series(op, context, paths):
+    """The series among the imported files, one object each (operators/series_import.py):
+    the objects, or None while a modal operator reads them; errors as reports."""
+    from ..core.mesh.series import Series
+    from .series_import import load_series
 
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", MeshWarning)
-            return import_series(op, context, path, bool(op.sequence), op.series_storage == "PACKED", op.field or None)
-    except (MeshError, SeriesCancelled) as e:
-        op.report({"ERROR"}, str(e))
-    except Exception as e:  # never a traceback in the UI
-        op.report({"ERROR"}, f"{path}: could not import the series: {type(e).__name__}: {e}")
-    return None
+    jobs, seen = [], set()
+    for path in paths:
+        try:  # discovery only: no step is read yet
+            s = Series.open(path, sequence=bool(op.sequence))
+            steps = tuple(str(st.path) for st in s.steps)
+            if steps not in seen:  # several files of one numbered sequence: one series
+                seen.add(steps)
+                jobs.append((path, s, op.series_storage == "PACKED"))
+        except MeshError as e:
+            op.report({"ERROR"}, str(e))
+        except Exception as e:  # never a traceback in the UI
+            op.report({"ERROR"}, f"{path}: could not import the series: {type(e).__name__}: {e}")
+    if not jobs:
+        return []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MeshWarning)
+        return load_series(op, context, jobs, op.field or None)
 
 
 class IO_FH_tetra(bpy.types.FileHandler):

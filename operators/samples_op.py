@@ -4,7 +4,7 @@ from __future__ import annotations
 import bpy
 from bpy.props import EnumProperty, IntProperty
 
-from .import_mesh import select_only
+from .tetra_object import select_only
 from .tetra_object import create_object
 from .safety import reported
 

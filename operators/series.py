@@ -11,7 +11,8 @@ import bpy
 from bpy.app.handlers import persistent
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
-from ..core.mesh.series import Series, iter_packed
+from ..core.mesh.readers import SUPPORTED_EXTENSIONS
+from ..core.mesh.series import Series
 from .safety import reported
 from .series_state import (BASE_KEY, GEO_PREFIX, META_KEY, STEP_PREFIX, _abs, _current, _errors, _meta, _open, _rel,
                            apply_frame, is_series, series_range)
@@ -56,33 +57,26 @@ def _on_save_pre(filepath="", *_):
 
 # ---- import ------------------------------------------------------------------------------
 
-def import_series(op, context, path: str, sequence: bool, packed: bool, field: str | None = None):
-    """Open, check and (if ``packed``) copy a series into a new object; returns it."""
-    s = Series.open(path, sequence=sequence)
-    wm = context.window_manager
+def series_object(op, context, path: str, s: Series, blobs, field: str | None = None):
+    """The object of a series whose steps were all read (core/mesh/series_load.py):
+    ``blobs`` from iter_packed for a packed series, None for relative paths."""
+    packed = blobs is not None
     n = len(s)
-    wm.progress_begin(0, n)
-    try:
-        # One pass over the files: packing reads (and checks) every step, as scan does. The
-        # blobs are what the .blend will hold anyway.
-        blobs = list(iter_packed(s, progress=lambda d, _n: wm.progress_update(d))) if packed else None
-        if not packed:
-            s.scan(progress=lambda d, _n: wm.progress_update(d))
-        base = s.step_mesh(0)
-        name = Path(path).stem.rstrip("._-0123456789") or Path(path).stem
-        ob = create_object(context, base, name, field)
-        me = ob.data
-        ranges = {f: list(s.field_range(f)) for f in base.field_names}
-        meta = {"source": str(path), "storage": "packed" if packed else "relative", "ranges": ranges,
-                "steps": [{"time": st.time, "file": str(st.path) if packed else _rel(str(st.path))} for st in s.steps]}
-        if packed:
-            for kind, key, blob in blobs:
-                me[(GEO_PREFIX if kind == "geometry" else STEP_PREFIX) + str(key)] = blob
-            del blobs
-        me[META_KEY] = json.dumps(meta)
-        me[BASE_KEY] = s.geometry_key(0)
-    finally:
-        wm.progress_end()
+    base = s.step_mesh(0)
+    stem = Path(path).stem
+    if Path(stem).suffix.lower() in SUPPORTED_EXTENSIONS:  # flow.vtu.series -> flow
+        stem = Path(stem).stem
+    name = stem.rstrip("._-0123456789") or stem
+    ob = create_object(context, base, name, field)
+    me = ob.data
+    ranges = {f: list(s.field_range(f)) for f in base.field_names}
+    meta = {"source": str(path), "storage": "packed" if packed else "relative", "ranges": ranges,
+            "steps": [{"time": st.time, "file": str(st.path) if packed else _rel(str(st.path))} for st in s.steps]}
+    if packed:
+        for kind, key, blob in blobs:
+            me[(GEO_PREFIX if kind == "geometry" else STEP_PREFIX) + str(key)] = blob
+    me[META_KEY] = json.dumps(meta)
+    me[BASE_KEY] = s.geometry_key(0)
     ss = ob.tetra_series
     ss.n_steps = n
     ss.start_frame = context.scene.frame_start

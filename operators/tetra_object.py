@@ -40,8 +40,31 @@ def create_object(context, mesh, name: str, field: str | None = None) -> bpy.typ
     return ob
 
 
+def create_or_nothing(make, *args):
+    """``make(*args)`` (a function that adds an object), or on failure remove whatever it
+    had added to bpy.data and re-raise: a failed import leaves no half-made object."""
+    before_meshes, before_objects = set(bpy.data.meshes), set(bpy.data.objects)
+    try:
+        return make(*args)
+    except Exception:
+        for ob in set(bpy.data.objects) - before_objects:
+            bpy.data.objects.remove(ob)
+        for me in set(bpy.data.meshes) - before_meshes:
+            bpy.data.meshes.remove(me)
+        raise
+
+
 def cell_attributes(me, mesh):
     """Cell fields on the boundary faces (each face shows its tet's value)."""
     for fname, values in mesh.cell_data.items():
         attr = me.attributes.new(name=fname[:63], type="FLOAT", domain="FACE")
         attr.data.foreach_set("value", values[mesh.boundary_tet].astype(np.float32))
+
+
+def select_only(context, objects):
+    """Select exactly ``objects`` and make the last one active."""
+    for ob in context.view_layer.objects.selected:
+        ob.select_set(False)
+    for ob in objects:
+        ob.select_set(True)
+    context.view_layer.objects.active = objects[-1]
