@@ -2,7 +2,7 @@
 path of small steps: fraction of steps whose order is reused, time per step with reuse
 against always re-sorting, measured in the same run.
 
-    .venv/bin/python bench/resort.py [--meshes fire_room,bucky] [--steps 200] [--repeat 3]
+    .venv/bin/python bench/resort.py [--meshes fire_room,bucky] [--steps 200] [--repeat 5]
 
 Meshes from ../shared/data: fire_room (concave, convexified with k = 20) and bucky (convex,
 tets only). Paths: a perspective eye orbiting the mesh centre at 2 bounding-box diagonals
@@ -67,7 +67,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--meshes", default="fire_room,bucky")
     ap.add_argument("--steps", type=int, default=200)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args(argv)
     print(f"kernel: {native.kernel()}; {a.steps} steps per path, best of {a.repeat} walks")
     print(f"{'mesh':10} {'tets':>8} {'interfaces':>10} {'path':5} {'step':>6} {'reused':>7} "
