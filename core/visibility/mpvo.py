@@ -44,6 +44,9 @@ class SortResult:
     levels: int = 0
     n_imaginary: int = 0
     kernel: str = "numpy"  # which path sorted: "native" (core/native) or "numpy"
+    # cyclic groups handed to ray-window resolution (group_resolve.py): their order depends
+    # on the eye's exact position, not only on the interface signs (reuse.py needs 0)
+    resolved_groups: int = 0
 
 
 class SortKernel:
@@ -330,11 +333,15 @@ def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, met
     """The finished order, with the tets of every cyclic group ordered by their exact
     relation (tet_pairs.py; "windows": after the ray windows of group_resolve.py), unless
     ``resolve`` is False."""
+    resolved = 0
     if resolve and node_groups:
         from .tet_pairs import order_groups
 
         if s is None:  # the native sort orients in C; the numpy orientation only when groups need it
             s = orient(graph, eye, direction)
+        # every group of two or more tets is reordered by the exact eye position, not by the
+        # signs alone (counting one that stays as it was only costs a re-sort)
+        resolved = sum(1 for g in node_groups if np.count_nonzero(g < graph.n_tets) >= 2)  # per group
         if resolve == "windows":  # ray windows through the imaginary cells first
             from .group_resolve import resolve_groups
 
@@ -342,6 +349,7 @@ def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, met
         seq, node_groups = order_groups(graph, s, seq, node_groups, eye, direction)
     res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels)
     res.kernel = kernel
+    res.resolved_groups = resolved
     return res
 
 
