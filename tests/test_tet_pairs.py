@@ -56,7 +56,7 @@ def _disjoint_pair(rng, share_face):
 def test_relation_matches_brute_force_rays(perspective):
     rng = np.random.default_rng(11)
     found = 0
-    for trial in range(300):
+    for trial in range(600):
         A, B = _disjoint_pair(rng, share_face=trial % 3 == 0)
         c = np.r_[A, B].mean(axis=0)
         if perspective:

@@ -141,12 +141,22 @@ def front_of(A: np.ndarray, B: np.ndarray, eye=None, direction=None, tol: float 
     m1 = db.min(axis=2) - da.max(axis=2)  # A on the negative side
     m2 = da.min(axis=2) - db.max(axis=2)  # A on the positive side
     margin = np.where(good, np.maximum(m1, m2), -np.inf)
-    best = np.argmax(margin, axis=1)
+    # the first plane that separates (any one gives the same answer for disjoint tets),
+    # else the one that comes closest (within the tolerance: touching)
+    clear = margin >= 0
+    best = np.where(clear.any(axis=1), np.argmax(clear, axis=1), np.argmax(margin, axis=1))
     rows = np.arange(len(A))
     sep = margin[rows, best] >= -tol
-    flip = np.where(m1[rows, best] >= m2[rows, best], 1.0, -1.0)  # orient: A on the negative side
-    h = np.r_[np.asarray(eye, float), 1.0] if direction is None else np.r_[-np.asarray(direction, float), 0.0]
-    s = (pl[rows, best] @ h) * flip  # > 0: the viewer is on B's side, B is in front
+    below = m1[rows, best] >= m2[rows, best]  # A on the negative side
+    flip = np.where(below, 1.0, -1.0)
+    # the separating plane lies between the two tets' extremes, not always through p
+    mid = np.where(below, da[rows, best].max(axis=1) + db[rows, best].min(axis=1),
+                   da[rows, best].min(axis=1) + db[rows, best].max(axis=1)) / 2
+    if direction is None:
+        s = pl[rows, best, :3] @ np.asarray(eye, float) + pl[rows, best, 3] - mid
+    else:
+        s = -(pl[rows, best, :3] @ np.asarray(direction, float))
+    s = s * flip  # > 0: the viewer is on B's side, B is in front
     return np.where(sep, np.sign(s), 0).astype(np.int8)
 
 

@@ -488,7 +488,10 @@ static int tc_front_of(const double *A, const double *B, int persp, const double
         if (m > best) {
             best = m;
             best_flip = m1 >= m2 ? 1.0 : -1.0;
-            best_s = persp ? tc_dot(n, v) + d : -tc_dot(n, v);
+            /* the separating plane lies between the extremes, not always through p */
+            double mid = (m1 >= m2 ? ahi + blo : alo + bhi) / 2;
+            best_s = persp ? tc_dot(n, v) + d - mid : -tc_dot(n, v);
+            if (m >= 0) break; /* separates: any such plane gives the same answer */
         }
     }
     if (!(best >= -tol)) return 0;
