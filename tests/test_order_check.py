@@ -57,6 +57,29 @@ def test_checker_catches_reversed_scrambled_and_swapped_orders():
         assert bad.violations >= 1 and {bad.examples[0]["near_tet"], bad.examples[0]["far_tet"]} & {ex["near_tet"], ex["far_tet"]}
 
 
+def test_a_group_without_a_cycle_hides_no_error():
+    # every tet in one "cyclic group", drawn reversed: the grid has no cycle in any view, so
+    # nothing is exempt and the reversed pairs count
+    mesh = make_cube_grid((3, 3, 3))
+    g = build_sort_graph(mesh)
+    for view in ({"eye": [-2.0, -3.0, 8.0]}, {"direction": [0.3, 0.2, -1.0]}):
+        good = mpvo_order(g, mesh=mesh, **view).order
+        chk = check_order(mesh, good[::-1], groups=[good.copy()], resolution=32, **view)
+        assert chk.cyclic_pairs == 0 and chk.violations > chk.group_pairs // 2
+
+
+def test_helical_layer_seen_along_its_axis_is_a_cycle():
+    # the gears' helical layers cycle around the axis through thin wedges of rays that 32 x 32
+    # sampled rays miss; the shared faces' sides close the cycle, so their pairs are exempt
+    mesh = make_sample("gears")
+    g = build_sort_graph(mesh)  # tets only: MPVO-NC's groups are the layers' cycles
+    d = np.array([0.0, 0.0, -1.0])
+    res = mpvo_order(g, mesh=mesh, direction=d, resolve=False)
+    assert res.groups
+    chk = check_order(mesh, res.order, groups=res.groups, resolution=32, direction=d)
+    assert chk.cyclic_pairs > 0
+
+
 def test_checker_rejects_orders_that_are_not_permutations():
     mesh = make_cube_grid((2, 2, 2))
     order = np.arange(mesh.n_tets)
@@ -104,10 +127,9 @@ def inside_eyes(conv):
     return [conv.cell_verts(int(c)).mean(axis=0) for c in big]
 
 
-# The checker exempts pairs inside cyclic groups only where its own rays close the cycle:
-# the pinwheel's cycle lies in a small area, and the gears' helical rings (genuine cycles of
-# hundreds of tets, seen from an eye on the axis) need 64 x 64 rays to be seen whole.
-_RESOLUTION = {"pinwheel_bars": 128, "gears": 64}
+# The checker exempts pairs inside cyclic groups only where its rays (or shared faces)
+# close the cycle: the pinwheel's bars share no face and their cycle lies in a small area.
+_RESOLUTION = {"pinwheel_bars": 128}
 
 
 @pytest.mark.parametrize("name", ALL_MESHES)

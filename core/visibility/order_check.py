@@ -117,6 +117,24 @@ def _segments(n, d, tet, org, dirs, t_min, chunk=1 << 20):
     return t_in, t_out
 
 
+def _face_relation(mesh: TetMesh, kind: str, v: np.ndarray):
+    """(farther, nearer) tets of every shared face the view does not see edge-on: every ray
+    through the face crosses it from the tet on the far side of its plane to the other.
+    Thin wedges of such rays close cycles (a helical layer seen along its axis) that
+    sampled rays rarely cross, so the exemption needs them."""
+    nb = mesh.neighbors
+    t, f = np.nonzero(nb > np.arange(mesh.n_tets)[:, None])
+    p = mesh.points[mesh.tets[t[:, None], FACE_VERTS[f]]].astype(np.float64)  # outward from t
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    s = np.einsum("ki,ki->k", n, v - p[:, 0]) if kind == "eye" else -(n @ v)
+    size = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+    lim = 1e-9 * (size if kind == "eye" else 1.0)
+    a, b = t[s > lim], nb[t, f][s > lim]  # the viewer on nb's side: t is farther
+    c, d = nb[t, f][s < -lim], t[s < -lim]
+    return np.r_[a, c], np.r_[b, d]
+
+
 def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int = 64, seed: int = 0,
                 groups=None, tol: float = 1e-9, max_examples: int = 10, inside_groups: bool = True) -> CheckResult:
     """Count consecutive cells along sample rays that ``order`` (internal tet indices,
@@ -210,7 +228,8 @@ def check_order(mesh: TetMesh, order, eye=None, direction=None, resolution: int 
     if grouped.any() and inside_groups:
         from ..graph import strongly_connected_components
 
-        lab, k = strongly_connected_components(m, tet[far_][~overlap], tet[near_][~overlap])
+        fa, ne = _face_relation(mesh, kind, v)
+        lab, k = strongly_connected_components(m, np.r_[tet[far_][~overlap], fa], np.r_[tet[near_][~overlap], ne])
         cyc = np.bincount(lab, minlength=k)[lab] > 1
         exempt = grouped & (lab[tet[near_]] == lab[tet[far_]]) & cyc[tet[near_]]
     counted = ~overlap & ~exempt

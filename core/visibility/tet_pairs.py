@@ -244,15 +244,17 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
         loc[t] = np.arange(len(t))
         back, front = _inner_edges(graph, s, t, loc)
         loc[t] = -1
+        cen = pts[src.tets[t]].mean(axis=1)
         b = np.flatnonzero(boundary[t])
         pb, pf = pair_relation(pts[src.tets[t[b]]], eye, direction, tol)
-        labels, levels = condensation_order(len(t), np.r_[back, b[pb]], np.r_[front, b[pf]])
+        back, front = np.r_[back, b[pb]], np.r_[front, b[pf]]
+        labels, levels = condensation_order(len(t), back, front)
         flat = np.concatenate(levels)
         rank = np.empty(len(flat), np.int64)
         rank[flat] = np.arange(len(flat))
         # inside what still cycles, far to near by centroid: a linear order that breaks the
         # cycles where few rays disagree (the image does not depend on it: drawn per pixel)
-        by = np.lexsort((-_depth(pts[src.tets[t]].mean(axis=1), eye, direction), rank[labels]))
+        by = np.lexsort((-_depth(cen, eye, direction), rank[labels]))
         seq[np.sort(pos[t])] = t[by]  # the group's tet positions, in the relation's order
         size = np.bincount(labels)
         members = np.argsort(labels, kind="stable")
