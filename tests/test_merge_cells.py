@@ -110,9 +110,9 @@ def test_point_triangle_distance_matches_dense_sampling():
 
 def test_contact_fill_covers_only_what_labelled_pieces_leave():
     """Boundary triangle t (z = 0, facing +z) of one tet: a thin cell W lies on a quarter of it
-    (its piece labelled t), the rest of t lost its label, and cell X lies a hair above
-    all of t on cut 0. X is credited with the three quarters W does not cover: t is covered
-    exactly once, not once plus W's quarter again."""
+    (its piece labelled t), the rest of t lost its label to cut 0 (which absorbed t), and
+    cell X lies a hair above all of t on cut 0. X is credited with the three quarters W does
+    not cover: t is covered exactly once, not once plus W's quarter again."""
     from tetra_convexify.core.convexify.contacts import boundary_contacts
     from tetra_convexify.core.mesh.tetmesh import TetMesh
 
@@ -128,6 +128,6 @@ def test_contact_fill_covers_only_what_labelled_pieces_leave():
     tris = np.array([[0, 2, 1], [3, 4, 5], [6, 8, 7]])  # outward: down, up, down
     labels = np.array([t, cut_base, cut_base + 1])
     key, area = boundary_contacts(mesh, verts, tris, labels, np.arange(3), b, cut_base,
-                                  np.array([[0.0, 0, 1, -h]]), np.array([[0.0, 0, 1, -100.0]]), 3.0, 1e-10)
+                                  [np.array([t])], np.array([[0.0, 0, 1, -100.0]]), 3.0, 1e-10)
     got = {int(f): a for (f, tt), a in zip(key, area) if tt == t}
     assert got == pytest.approx({0: 0.5, 2: 1.5}, rel=1e-12)

@@ -118,11 +118,11 @@ def _cut_sides(labels, scheme: LabelScheme, container_kind: int, cut_planes, abs
     return _CutSides(kind, cut_id, tri_group, cm, gn, below_c, same)
 
 
-def _contacts(mesh, ext, j: _Joint, f: _Faces, cut_base, cut_planes, snap_tol, n_cells):
+def _contacts(mesh, ext, j: _Joint, f: _Faces, cut_base, absorbed, snap_tol, n_cells):
     """Boundary contacts: labelled pieces, plus a geometric fill where labels fall short.
     Returns per (face, boundary triangle) rows (face, tri, area) and per (tri, cell) the
     summed contact (tri, cell, area)."""
-    ck, b_ov = boundary_contacts(mesh, j.verts, j.tris, j.labels, f.tri_face, ext.n_boundary, cut_base, cut_planes,
+    ck, b_ov = boundary_contacts(mesh, j.verts, j.tris, j.labels, f.tri_face, ext.n_boundary, cut_base, absorbed,
                                  ext.container_planes, ext.scale, snap_tol)
     cf, ct = ck[:, 0], ck[:, 1]
     keep = b_ov > AREA_RTOL * f.area[cf]
@@ -287,7 +287,7 @@ def build_convexification(mesh, ext, cells, *, cut_base, n_cuts, seconds, candid
     # touch; the areas are measured geometrically (manifold3d may relabel faces lying in a
     # cutting plane as the cut, so labels alone are not trusted for areas)
     cs = _cut_sides(j.labels, scheme, container_kind, cut_planes, absorbed)
-    face_contacts, (c_tri, c_cell, c_area) = _contacts(mesh, ext, j, f, cut_base, cut_planes, snap_tol, n)
+    face_contacts, (c_tri, c_cell, c_area) = _contacts(mesh, ext, j, f, cut_base, absorbed, snap_tol, n)
     cuts = _cut_interfaces(f, cs, j, cut_planes, snap_tol, tol, n)
     parts, face_kind = _face_parts(mesh, f, j, cs, scheme, container_kind, face_contacts, cuts)
     return Convexification(

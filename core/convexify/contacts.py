@@ -1,14 +1,17 @@
 """Which imaginary cells touch which boundary triangles of the mesh, and over what area.
 
 A cell triangle labelled with boundary triangle t is a piece of t: its area is contact with
-t, exactly. Labels miss a part of t only where t lay in a cutting plane (its vertices
-snapped onto it): manifold3d may then label that part as the cut, and rounding debris far
-thinner than the snapping tolerance is dropped between t and the cell beyond it. Only
-those triangles, the ones their labelled pieces leave short, get a geometric fill: the
-cut-labelled triangles of cells facing t, in a cutting plane that holds t up to the
-snapping, measured in that plane, less what labelled pieces of t cover beneath them.
-Filling only what the labels leave uncovered keeps a cell that lies a hair beyond a thin
-wedge cell on t from being credited with t as well.
+t, exactly. Labels miss a part of t only where a cut absorbed it: the cutting loop snapped
+the vertices of t's pieces within the snapping distance onto the cutting plane, and
+manifold3d may label those in-plane pieces as the cut. Every cut records the labels of the
+faces it absorbed (``absorbed``), so which cuts can hold pieces of t is known, not guessed
+from distances: a plane through a neighbour of t, tilted by a hair, absorbs the part of t
+within the snapping distance while t's far corners lie 1e-8 of the diagonal off it, and a
+stack of nearly coplanar cuts a hair above t (thin wedge cells) passes within the snapping
+distance of t's corners without ever touching t. Only triangles their labelled pieces leave
+short get the fill: the triangles of the cuts that absorbed t (directly, or through an
+absorbed face of an earlier cut), facing t and lying in t's plane up to the snapping,
+measured in that plane, less what labelled pieces of t cover beneath them.
 """
 from __future__ import annotations
 
@@ -17,44 +20,22 @@ import numpy as np
 from .labels import LabelScheme
 from ..geometry.tolerance import COPLANAR_COS, ON_PLANE_RTOL
 from ..geometry.triangles import triangle_areas, triangle_planes
-from ..graph import expand_ranges
+from ..graph import expand_ranges, pair_join
 
 SHORT_RTOL = 1e-9  # a triangle whose labelled pieces fall short by more than this gets a fill
-PARALLEL_GRID = 1e-3  # grid spacing of unit normals when pairing nearly parallel ones
+SNAP_DRIFT = 4     # absorbed pieces lie within this many snapping distances of their triangle's plane
 
 
-def _plane_frame(planes: np.ndarray):
+def _plane_frame(normals: np.ndarray, points: np.ndarray):
     from ..geometry.polygons import plane_basis
 
-    u, w = plane_basis(planes[:, :3])
-    return -planes[:, 3:4] * planes[:, :3], u, w
+    u, w = plane_basis(normals)
+    return points, u, w
 
 
 def _in_plane(q: np.ndarray, org, u, w) -> np.ndarray:
     rel = q - org[:, None, :]
     return np.stack([np.einsum("rkj,rj->rk", rel, u), np.einsum("rkj,rj->rk", rel, w)], axis=-1)
-
-
-def parallel_pairs(na: np.ndarray, nb: np.ndarray, h: float):
-    """Index pairs (i, j) of unit vectors na[i], nb[j] in the same or neighbouring cells of a
-    grid of spacing h over [-1, 1]^3: every pair closer than h (and some farther)."""
-    m = int(np.ceil(2 / h)) + 4
-
-    def code(v, off=(0, 0, 0)):
-        k = np.floor(v / h).astype(np.int64) + m // 2 + np.asarray(off)
-        return (k[:, 0] * m + k[:, 1]) * m + k[:, 2]
-
-    cb = code(nb)
-    ob = np.argsort(cb, kind="stable")
-    cb = cb[ob]
-    ii, jj = [], []
-    for off in np.ndindex(3, 3, 3):  # the 27 neighbouring cells
-        c = code(na, np.array(off) - 1)
-        lo = np.searchsorted(cb, c)
-        cnt = np.searchsorted(cb, c, side="right") - lo
-        ii.append(np.repeat(np.arange(len(na)), cnt))
-        jj.append(ob[expand_ranges(lo, cnt)])
-    return np.concatenate(ii), np.concatenate(jj)
 
 
 def on_container(points: np.ndarray, faces: np.ndarray, container_planes: np.ndarray, scale: float) -> np.ndarray:
@@ -66,13 +47,37 @@ def on_container(points: np.ndarray, faces: np.ndarray, container_planes: np.nda
     return out
 
 
-def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base, cut_planes, container_planes,
+def absorbing_cuts(absorbed, scheme: LabelScheme):
+    """(t, k) pairs: cut k may hold relabelled pieces of boundary triangle t. Cut k absorbed
+    t itself, or a face labelled with an earlier cut j that may hold pieces of t (a later
+    coplanar cut relabels what an earlier one relabelled). A fixpoint over those chains,
+    which are as deep as the runs of coplanar cuts: a few rounds."""
+    n_cuts = len(absorbed)
+    if not n_cuts:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    ab_c = np.repeat(np.arange(n_cuts), [len(x) for x in absorbed])
+    ab_l = np.concatenate([np.asarray(x, dtype=np.int64).reshape(-1) for x in absorbed])
+    bnd = scheme.is_boundary(ab_l)
+    key = np.unique(ab_l[bnd] * n_cuts + ab_c[bnd])
+    cm = scheme.is_cut(ab_l, n_cuts)
+    src, dst = scheme.cut_id(ab_l[cm]), ab_c[cm]  # cut dst absorbed a face of cut src
+    new = key
+    while len(new):  # rounds along the chains of absorbed cut faces
+        i, e = pair_join(new % n_cuts, src)
+        grown = np.unique((new[i] // n_cuts) * n_cuts + dst[e])
+        new = np.setdiff1d(grown, key, assume_unique=True)
+        key = np.union1d(key, new)
+    return key // n_cuts, key % n_cuts
+
+
+def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base, absorbed, container_planes,
                       scale, snap_tol):
     """(face, boundary triangle) rows and their contact areas: labelled pieces plus the fill.
 
     verts, tris, labels, tri_face: all cells' triangles; labels < n_boundary are boundary
-    triangles, labels >= cut_base are cuts (cut id = (label - cut_base) // 2, plane
-    ``cut_planes[id]``); snap_tol: how far the cutting loop moved vertices onto a plane.
+    triangles, labels >= cut_base are cuts (cut id = (label - cut_base) // 2); absorbed:
+    per cut, the labels of the faces that lay in its plane when it was made; snap_tol: how
+    far the cutting loop moved vertices onto a plane.
     """
     b = n_boundary
     scheme = LabelScheme(b, cut_base - b)
@@ -84,26 +89,20 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     p = mesh.points[mesh.boundary_faces]
     t_area = triangle_areas(mesh.points, mesh.boundary_faces)
     labelled = np.bincount(labels[bm], weights=tarea[bm], minlength=b)
-    short = np.flatnonzero((labelled < (1 - SHORT_RTOL) * t_area)
-                           & ~on_container(mesh.points, mesh.boundary_faces, container_planes, scale))
-    cm = scheme.is_cut(labels, len(cut_planes))
-    if not len(short) or not cm.any():
+    short = (labelled < (1 - SHORT_RTOL) * t_area) & ~on_container(mesh.points, mesh.boundary_faces,
+                                                                  container_planes, scale)
+    n_cuts = len(absorbed)
+    cm = scheme.is_cut(labels, n_cuts)
+    if not short.any() or not cm.any():
         return key, area
-    # cutting planes holding a short triangle, every corner within the snaps: such a plane is
-    # parallel to it, so only pairs of nearly parallel normals are measured
-    pairs_t, pairs_k = [], []
-    bn = mesh.boundary_normals[short]
-    for sign in (1.0, -1.0):  # a cut's normal may point either way
-        i, k = parallel_pairs(bn, sign * cut_planes[:, :3], PARALLEL_GRID)
-        dist = np.abs(np.einsum("ckj,cj->ck", p[short[i]], cut_planes[k, :3]) + cut_planes[k, 3:4]).max(axis=1)
-        ok = dist <= 4 * snap_tol
-        pairs_t.append(short[i[ok]])
-        pairs_k.append(k[ok])
-    pt, pk = np.concatenate(pairs_t), np.concatenate(pairs_k)
+    pt, pk = absorbing_cuts(absorbed, scheme)
+    keep = short[pt]
+    pt, pk = pt[keep], pk[keep]
     if not len(pt):
         return key, area
-    # their cut-labelled cell triangles that face the boundary triangle and meet its box
-    # (normals and boxes once per triangle; the pairs only index them, in chunks)
+    # the triangles of those cuts that face the boundary triangle, lie in its plane up to
+    # the snapping and meet its box (normals and boxes once per triangle; the pairs only
+    # index them, in chunks)
     ctri = np.flatnonzero(cm)
     ctri = ctri[np.einsum("ij,ij->i", tn_all[ctri], tn_all[ctri]) > 0.5]  # skip degenerate ones
     cid = scheme.cut_id(labels[ctri])
@@ -113,6 +112,9 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
     cnt = np.searchsorted(cid, pk, side="right") - lo
     tlo, thi = verts[tris].min(axis=1), verts[tris].max(axis=1)
     blo, bhi = p.min(axis=1), p.max(axis=1)
+    bn = mesh.boundary_normals
+    bd = -np.einsum("ij,ij->i", bn, p[:, 0])
+    reach = SNAP_DRIFT * snap_tol
     keep_r, keep_t = [], []
     bounds = np.r_[0, np.cumsum(cnt)]
     starts = np.r_[0, np.flatnonzero(np.diff(bounds[1:] // 4_000_000)) + 1, len(pt)]
@@ -121,16 +123,19 @@ def boundary_contacts(mesh, verts, tris, labels, tri_face, n_boundary, cut_base,
         r = np.repeat(np.arange(s0, s1), c)
         tau = ctri[expand_ranges(lo[s0:s1], c)]
         bt = pt[r]
-        ok = (np.einsum("ij,ij->i", tn_all[tau], mesh.boundary_normals[bt]) < -COPLANAR_COS) & np.all(
-            np.minimum(thi[tau], bhi[bt]) - np.maximum(tlo[tau], blo[bt]) >= -4 * snap_tol, axis=1)
+        off = np.abs(np.einsum("ikj,ij->ik", verts[tris[tau]], bn[bt]) + bd[bt, None]).max(axis=1)
+        ok = (np.einsum("ij,ij->i", tn_all[tau], bn[bt]) < -COPLANAR_COS) & (off <= reach) & np.all(
+            np.minimum(thi[tau], bhi[bt]) - np.maximum(tlo[tau], blo[bt]) >= -reach, axis=1)
         keep_r.append(r[ok])
         keep_t.append(tau[ok])
     row, tau = np.concatenate(keep_r), np.concatenate(keep_t)
-    bt = pt[row]
-    tp, bp = verts[tris[tau]], p[bt]
     if not len(row):
         return key, area
-    org, u, w = _plane_frame(cut_planes[pk[row]])
+    bt = pt[row]
+    tp, bp = verts[tris[tau]], p[bt]
+    # measured in t's plane: the absorbed pieces lie in it up to the snapping, a cut's plane
+    # may be tilted against it
+    org, u, w = _plane_frame(bn[bt], bp[:, 0])
     from ..geometry.polygons import convex_overlap_area
 
     ov = convex_overlap_area(_in_plane(tp, org, u, w), _in_plane(bp, org, u, w))
