@@ -371,6 +371,33 @@ def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, l
         run.add_cut(chosen, result, stack, n_reflex, stall, stalled=allow_equal)
 
 
+def _cut_with_restarts(stack, cfg: CutSettings, run: _Progress, restarts: int, seed: int, loop: dict):
+    """Cut each top-level piece ``restarts`` times, each attempt with its own random stream
+    (seeded by (seed, piece, attempt)), and keep the attempt with the fewest cells, then
+    fewest cuts. The random choice of candidates makes the cell count of a piece vary by
+    tens of percent from stream to stream; pieces are independent, so the best attempt of
+    each is kept. Cut ids stay consecutive: every attempt numbers its cuts from the run's
+    count so far."""
+    for i, item in enumerate(reversed(stack)):  # the order _cut_pieces would pop them in
+        best = None
+        for a in range(restarts if item[1] != (0, 0) else 1):
+            att = _Progress(n_cuts=run.n_cuts, done_vol=run.done_vol)
+            _cut_pieces([item], cfg, att, **{**loop, "rng": np.random.default_rng([seed, i, a]),
+                                            "progress": loop["progress"] if a == 0 else None})
+            if best is None or (len(att.cells), att.n_cuts) < (len(best.cells), best.n_cuts):
+                best = att
+            if len(best.cells) == 1:
+                break
+        run.cells += best.cells
+        run.slivers += best.slivers
+        run.cut_planes += best.cut_planes
+        run.absorbed += best.absorbed
+        run.n_cuts, run.done_vol = best.n_cuts, best.done_vol
+        run.rejected += best.rejected
+        run.stuck += best.stuck
+    stack.clear()
+
+
 def nonconvex_pieces(cells, delta: float) -> np.ndarray:
     """(n,) which cells fail the exact convexity test at vertex uncertainty ``delta``, all
     cells' arrays at once."""
@@ -400,7 +427,7 @@ def _repair(cells, cfg: CutSettings, run: _Progress, loop: dict):
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
               progress=None, should_cancel=None, reflex_bonus: bool = True,
               ext: Exterior | None = None, max_elongation: float | None = None,
-              merge_convex: bool = True, lookahead: int = 1) -> Convexification:
+              merge_convex: bool = True, lookahead: int = 1, restarts: int = 1) -> Convexification:
     """Split the exterior volume of ``mesh`` into convex imaginary cells.
 
     candidates:    k, random candidate triangles per cut (paper: 1..20)
@@ -414,6 +441,9 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
                    times the next one (None: never; see ``elongation_plane``)
     lookahead:     cuts actually made per piece among the best-scored candidates, keeping
                    the one that leaves the fewest non-convex children (1: the best score)
+    restarts:      cut each connected piece of the exterior this many times with
+                   independent random streams and keep the attempt with the fewest cells
+                   (1: one stream for the whole run, the paper's procedure)
     merge_convex:  after cutting, merge neighbouring cells whose union is convex
                    (``merge_convex_neighbours``; False: keep every cut, as the paper does)
     """
@@ -435,7 +465,10 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
     total = max(ext.volume, TINY)
     loop = dict(rng=rng, k=k, reflex_bonus=reflex_bonus, lookahead=lookahead, max_elongation=max_elongation,
                 progress=progress, should_cancel=should_cancel, total=total)
-    _cut_pieces(stack, cfg, run, **loop)
+    if int(restarts) > 1:
+        _cut_with_restarts(stack, cfg, run, int(restarts), seed, loop)
+    else:
+        _cut_pieces(stack, cfg, run, **loop)
     delta = tolerance.cell_delta  # merges and the repair pass keep every cell convex by the exact test
     cells, merged = merge_thin_cells(run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, should_cancel, delta)
     if merge_convex and max_elongation is None:  # merging would undo the elongation splits
