@@ -81,6 +81,9 @@ def _convex_args(sub):
     sub.add_argument("--exterior", choices=["hull", "bbox"], default="hull")
     sub.add_argument("--candidates", type=int, default=20, help="k, candidate planes per cut")
     sub.add_argument("--seed", type=int, default=0)
+    sub.add_argument("--restarts", type=int, default=1,
+                     help="cut each exterior piece this many times with seeded streams, keep the fewest cells "
+                          "(that many times the time; 1: the paper's single run)")
     sub.add_argument("--max-elongation", type=float, default=0.0,
                      help="also split imaginary cells longer than this many times their width (0: off, the paper's "
                           "method); fewer spurious cyclic groups in tunnel-like meshes")
@@ -95,10 +98,12 @@ def _convexification(mesh, args):
         return load_cells(args.cells, mesh)
     if args.candidates < 1:
         raise UsageError("--candidates must be at least 1")
+    if getattr(args, "restarts", 1) < 1:
+        raise UsageError("--restarts must be at least 1")
     if args.max_elongation and args.max_elongation < 1:
         raise UsageError("--max-elongation must be at least 1 (or 0 for off)")
     return convexify(mesh, exterior=args.exterior, candidates=args.candidates, seed=args.seed,
-                     max_elongation=args.max_elongation or None)
+                     max_elongation=args.max_elongation or None, restarts=getattr(args, "restarts", 1))
 
 
 def cmd_convexify(args):
