@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/cycles.py [MESH ...] [--all] [--candidates K] [--seed S]
                                      [--eyes N] [--no-cube] [--dirs N] [--check RES]
-                                     [--windows] [--top N] [--json FILE]
+                                     [--windows] [--peel RES] [--top N] [--json FILE]
 
 MESH: a mesh file or a sample name (``gears``, ``pinwheel_bars``, ...); ``--all``: every
 mesh in ../shared/data and every sample. Views: the 26 directions of the cube's faces,
@@ -13,7 +13,8 @@ Per mesh, two sorts of every view side by side: "raw" is the sort graph's strong
 connected groups as MPVO meets them (``mpvo_order(..., resolve=False)``), "sorted" what
 the exact sort returns (the tets of every group ordered by their exact pairwise relation,
 core/visibility/tet_pairs.py; ``--windows`` also times the earlier ray-window method of
-core/visibility/group_resolve.py). Columns: views with a cyclic group holding a tet;
+core/visibility/group_resolve.py). ``--peel RES`` counts what each order costs the GPU:
+the tets it draws for a RES x RES frame, a group's tets once per depth-peeling pass. Columns: views with a cyclic group holding a tet;
 largest group (tets) max / median over views; its imaginary cells (raw); share of the
 tets in groups, max / median; the largest cycle of the tets alone (tets-only graph, any
 view); median sort seconds per view and the ratio sorted / raw. Then, for the largest raw
@@ -144,22 +145,55 @@ def cell_table(mesh, conv, graph, group, edges, top: int):
     return rows, shrink
 
 
+def peel_draws(mesh, groups, v, res: int) -> int:
+    """Tets the GPU draws for one frame of ``res`` x ``res`` pixels with these groups: a tet
+    outside groups once, a group's tets once per depth-peeling pass (its most fragments on
+    one pixel, plus the empty pass that ends the peel). Counted from the CPU renderer's
+    fragments: the same work on any GPU."""
+    from tetra_convexify.core.camera import Camera
+    from tetra_convexify.core.cpu_render.fragments import iter_fragments
+
+    if not groups:
+        return mesh.n_tets
+    lo, hi = mesh.bounds
+    if v[0] == "dir":
+        cam = Camera.fit(mesh.bounds, direction=v[1], width=res, height=res, orthographic=True)
+    else:  # look at the centre, wide enough for the bounding sphere (or 150 degrees)
+        c, rad = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
+        dist = float(np.linalg.norm(v[1] - c))
+        fov = 150.0 if dist <= rad * 1.05 else min(150.0, 2.2 * np.degrees(np.arcsin(rad / dist)))
+        cam = Camera(eye=v[1], target=c, fov_deg=fov, width=res, height=res)
+    gid = np.full(mesh.n_tets, -1, np.int64)
+    for i, g in enumerate(groups):
+        gid[np.asarray(g)[np.asarray(g) < mesh.n_tets]] = i
+    layers = np.zeros(len(groups), np.int64)
+    for _, _, fr in iter_fragments(mesh, cam, with_gradients=False):
+        g = gid[fr.tet]
+        k = g >= 0
+        if k.any():
+            key = g[k] * (res * res) + fr.pixel[k]
+            u, cnt = np.unique(key, return_counts=True)
+            np.maximum.at(layers, u // (res * res), cnt)
+    sizes = np.array([int(np.count_nonzero(np.asarray(g) < mesh.n_tets)) for g in groups])
+    return int(mesh.n_tets - sizes.sum() + ((layers + 1) * sizes).sum())
+
+
 def random_directions(n: int, seed: int = 2) -> np.ndarray:
     v = np.random.default_rng(seed).normal(size=(n, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
-def measure(label, mesh, conv, views, top, check=0, windows=False):
+def measure(label, mesh, conv, views, top, check=0, windows=False, peel=0):
     graph = build_sort_graph(mesh, conv)
     m = mesh.n_tets
     raw_t, srt_t, raw_sz, raw_im, srt_sz, raw_share, srt_share = [], [], [], [], [], [], []
-    win_t, win_sz = [], []
+    win_t, win_sz, draws = [], [], []
     tet_cycle, worst = 1, None
     viol, cyc_pairs, pairs = [], [], []
     for v in views:
         kw = view_kw(v)
         t = time.perf_counter()
-        mpvo_order(graph, resolve=False, **kw)
+        raw = mpvo_order(graph, resolve=False, **kw)
         raw_t.append(time.perf_counter() - t)
         if windows:  # the earlier method: ray windows through the imaginary cells first
             t = time.perf_counter()
@@ -183,6 +217,8 @@ def measure(label, mesh, conv, views, top, check=0, windows=False):
             viol.append(c.violations)
             cyc_pairs.append(c.cyclic_pairs)
             pairs.append(c.pairs)
+        if peel:  # GPU draw work of the frame: raw groups peeled, against what is left
+            draws.append((peel_draws(mesh, raw.groups, v, peel), peel_draws(mesh, res.groups, v, peel)))
         sz = [len(g) for g in res.groups]
         srt_sz.append(max(sz) if sz else 0)
         srt_share.append(sum(sz) / m)
@@ -199,6 +235,11 @@ def measure(label, mesh, conv, views, top, check=0, windows=False):
            "windows": ({"largest_max": max(win_sz), "sort_s_median": med(win_t),
                         "ratio_sorted_over_windows": med(srt_t) / max(med(win_t), 1e-12)} if windows else None),
            "tets_only_largest_cycle": tet_cycle}
+    if peel:
+        d = np.array(draws, float)
+        out["peel"] = {"resolution": peel, "draws_per_tet_raw_median": float(np.median(d[:, 0]) / m),
+                       "draws_per_tet_raw_max": float(d[:, 0].max() / m),
+                       "draws_per_tet_sorted_max": float(d[:, 1].max() / m)}
     if check:
         out["check"] = {"resolution": check, "violations": int(sum(viol)), "views_with_violations": int(np.sum(np.array(viol) > 0)),
                         "pairs_checked": int(sum(pairs)), "cyclic_pairs_exempt": int(sum(cyc_pairs))}
@@ -240,6 +281,8 @@ def main(argv=None):
                     help="also count order violations with the ray checker at RES x RES rays per view")
     ap.add_argument("--windows", action="store_true",
                     help="also time the earlier ray-window resolution (mpvo_order(resolve='windows'))")
+    ap.add_argument("--peel", type=int, default=0, metavar="RES",
+                    help="also count the tets a GPU draws per frame of RES x RES pixels (depth peeling of the groups)")
     ap.add_argument("--top", type=int, default=5)
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args(argv)
@@ -258,12 +301,17 @@ def main(argv=None):
         views = [] if a.no_cube else [("dir", d) for d in cube_directions()[:a.cube_views]]
         views += [("eye", e) for e in random_eyes(mesh, a.eyes)]
         views += [("dir", d) for d in random_directions(a.dirs)]
-        r = measure(label, mesh, conv, views, a.top, a.check, a.windows)
+        r = measure(label, mesh, conv, views, a.top, a.check, a.windows, a.peel)
         r["convexify_or_cache_s"] = round(conv_s, 2)
         results.append(r)
         print(fmt_row(r), flush=True)
         if "check" in r:
             print(f"|   {r['mesh']} ray check: {r['check']}", flush=True)
+        if "peel" in r:
+            p = r["peel"]
+            print(f"|   {r['mesh']} GPU draws per frame ({p['resolution']}^2), in tets per tet: raw groups peeled "
+                  f"median {p['draws_per_tet_raw_median']:.2f}, max {p['draws_per_tet_raw_max']:.2f}; "
+                  f"sorted max {p['draws_per_tet_sorted_max']:.2f}", flush=True)
         if r["windows"]:
             w = r["windows"]
             print(f"|   {r['mesh']} ray windows: largest group {w['largest_max']}, {1e3 * w['sort_s_median']:.1f} ms "
