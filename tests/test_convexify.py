@@ -502,3 +502,68 @@ def test_exact_convexity_count_sees_a_dent():
     v[dented.cell_vert_offsets[0]] += 0.01 * (c - v[dented.cell_vert_offsets[0]])
     dented.verts = v
     assert convexity_violations(dented)[0] > 1e-4
+
+
+# ---- cut pairs' planes against the cells' vertices --------------------------------
+def _box_cell(lo, hi, labels):
+    """Closed triangle mesh of an axis box; labels[(axis, side)] names each face (side 0: low)."""
+    v = np.array([[(hi if (i >> k) & 1 else lo)[k] for k in range(3)] for i in range(8)], dtype=float)
+    tris, labs = [], []
+    for ax in range(3):
+        for side in (0, 1):
+            q = [i for i in range(8) if (i >> ax) & 1 == side]
+            a, b = [(ax + 1) % 3, (ax + 2) % 3]
+            loop = sorted(q, key=lambda i: np.arctan2(v[i, b] - 0.5 * (lo[b] + hi[b]), v[i, a] - 0.5 * (lo[a] + hi[a])))
+            p = v[loop]
+            if np.cross(p[1] - p[0], p[2] - p[0])[ax] * (1 if side else -1) < 0:
+                loop = loop[::-1]
+            tris += [[loop[0], loop[1], loop[2]], [loop[0], loop[2], loop[3]]]
+            labs += [labels.get((ax, side), labels["other"])] * 2
+    return v, np.array(tris, dtype=np.int64), np.array(labs, dtype=np.int64)
+
+
+def _pair_side_errors(conv):
+    """Per cut pair, how far the two cells' vertices lie on the wrong side of its plane."""
+    out = []
+    for (a, b), p in zip(conv.cut_pairs, conv.cut_planes):
+        sa, sb = conv.cell_verts(a) @ p[:3] + p[3], conv.cell_verts(b) @ p[:3] + p[3]
+        out.append(max(sa.max(), -sb.min()))
+    return np.array(out)
+
+
+def test_a_cut_absorbing_a_sliver_of_a_crossing_cut_keeps_its_pairs_plane_oriented():
+    """Cut 1 (x = 1) parts A = [0,1]^3 from B = [1,2]x[0,1]^2 and absorbs a degenerate sliver
+    labelled with cut 0 (z = 0, crossing it at right angles) along their line of contact, as
+    the cutting loop records it. Joining the two cuts into one coplanar group gave the group a
+    normal at right angles to cut 1 (dot product exactly 0), and the pair's plane came out
+    pointing from B into A. Truth: A is behind x = 1 and B in front of it, from the vertices."""
+    from tetra_convexify.core.convexify.assembly import build_convexification
+    from tetra_convexify.core.convexify.exterior import Exterior
+
+    mesh = TetMesh(np.array([[5.0, 5, 5], [6, 5, 5], [5, 6, 5], [5, 5, 6]]), np.array([[0, 1, 2, 3]]))
+    b, cut_base = 4, 4 + 6
+    c0, c1, side = cut_base, cut_base + 2, b  # FRONT labels of the cuts (+1: BEHIND), a container label
+    cut_planes = np.array([[0.0, 0, 1, 0], [1.0, 0, 0, -1]])
+    cells = [_box_cell(np.array([0.0, 0, 0]), np.array([1.0, 1, 1]), {(2, 0): c0, (0, 1): c1 + 1, "other": side}),
+             _box_cell(np.array([1.0, 0, 0]), np.array([2.0, 1, 1]), {(2, 0): c0, (0, 0): c1, "other": side})]
+    ext = Exterior(kind="hull", pieces=[], container_planes=np.zeros((6, 4)), n_boundary=b, volume=0.0,
+                   container_volume=2.0, scale=3.0)
+    conv = build_convexification(mesh, ext, cells, cut_base=cut_base, n_cuts=2, seconds=0.0, candidates=1, seed=0,
+                                 rejected=0, stuck=0, tol=3e-6, cut_planes=cut_planes,
+                                 absorbed=[np.zeros(0, np.int64), np.array([c0])])
+    assert len(conv.cut_pairs) == 1 and conv.cut_area[0] == pytest.approx(1.0)
+    assert _pair_side_errors(conv).max() <= 1e-12
+    assert conv.cut_pairs[0].tolist() == [0, 1]
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_every_cut_pairs_plane_separates_its_cells_on_jittered_meshes(seed):
+    mask = np.random.default_rng(20 + seed).random((4, 4, 3)) < 0.75
+    mesh = grid_mesh(mask, jitter=0.1, seed=seed)
+    for kw in (dict(), dict(reflex_bonus=False, merge_convex=False)):
+        conv = convexify(mesh, candidates=5, seed=seed, **kw)
+        assert len(conv.cut_pairs)
+        scale = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+        assert _pair_side_errors(conv).max() <= 1e-9 * scale
+        key = np.sort(conv.cut_pairs, axis=1)
+        assert len(np.unique(key[:, 0] * conv.n_cells + key[:, 1])) == len(key)  # each pair once

@@ -105,9 +105,14 @@ def _cut_sides(labels, scheme: LabelScheme, container_kind: int, cut_planes, abs
     cut_id = np.where(kind == CUT, scheme.cut_id(labels), 0)
     ab_c = np.repeat(np.arange(n_cut_ids), [len(x) for x in absorbed]) if n_cut_ids else np.zeros(0, np.int64)
     ab_l = np.concatenate(absorbed).astype(np.int64) if n_cut_ids else np.zeros(0, np.int64)
-    # cuts through faces of earlier coplanar cuts share their plane: one group
+    # cuts through faces of earlier coplanar cuts share their plane: one group. Only parallel
+    # planes join: a cut also "absorbs" the degenerate slivers along its line of contact with
+    # another cut's face, and grouping those two planes (at any angle) made the group's normal
+    # meaningless, down to an exact 0 whose sign flipped some pairs' planes (fea_bracket .vtu)
     m_cut = scheme.is_cut(ab_l)
-    group = connected_components(n_cut_ids, ab_c[m_cut], scheme.cut_id(ab_l[m_cut]))
+    e_a, e_b = ab_c[m_cut], scheme.cut_id(ab_l[m_cut])
+    par = np.abs(np.einsum("ij,ij->i", cut_planes[e_a, :3], cut_planes[e_b, :3])) > COPLANAR_COS if len(e_a) else e_a > 0
+    group = connected_components(n_cut_ids, e_a[par], e_b[par])
     tri_group = np.where(kind == CUT, group[cut_id] if n_cut_ids else 0, -1)
     cm = kind == CUT
     # side of each cut triangle in its group's frame: the label's side says below (BEHIND)
@@ -180,6 +185,13 @@ def _cut_interfaces(f: _Faces, cs: _CutSides, j: _Joint, cut_planes, snap_tol, t
     # the group's: from the face below (fa) to the face above (fb).
     gp = cut_planes[ida] if len(ida) else np.zeros((0, 4))
     gp = gp * np.where(np.einsum("ij,ij->i", gp[:, :3], cs.group_normal[grp_ab]) < 0, -1.0, 1.0)[:, None]
+    # the cell behind the plane is the one whose centre is behind it (a convex cell lies on one
+    # side of its face's plane): decided by the cells' vertices, not by the labels' sides, so
+    # neither a group normal gone wrong nor a sliver face with a noisy normal turns a pair round
+    vo = j.vert_offsets
+    centre = np.add.reduceat(j.verts, vo[:-1], axis=0) / np.diff(vo)[:, None]
+    swap = np.einsum("ij,ij->i", gp[:, :3], centre[f.face_cell[fb]] - centre[f.face_cell[fa]]) < 0
+    fa, fb, ida, idb = np.where(swap, fb, fa), np.where(swap, fa, fb), np.where(swap, idb, ida), np.where(swap, ida, idb)
     ctri = np.flatnonzero(cs.mask)
     width = max(n_cut_ids, 1)
     tkey = f.tri_face[ctri] * width + cs.cut_id[ctri]
