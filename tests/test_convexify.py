@@ -249,6 +249,12 @@ def _broken_variants(conv: Convexification):
     x = {k: v.copy() for k, v in d.items()}
     x["cut_planes"][0] *= -1
     out["reverse a cut plane"] = x
+    # list a cut pair a second time, the other way round (its plane reversed with it)
+    x = {k: v.copy() for k, v in d.items()}
+    x["cut_pairs"] = np.concatenate([d["cut_pairs"], d["cut_pairs"][:1, ::-1]])
+    x["cut_planes"] = np.concatenate([d["cut_planes"], -d["cut_planes"][:1]])
+    x["cut_area"] = np.concatenate([d["cut_area"], d["cut_area"][:1]])
+    out["list a cut pair twice"] = x
     return out
 
 

@@ -242,8 +242,11 @@ def _check_parts(conv, area, vcell, tol, scale, gtol) -> list[str]:
         if np.any(np.abs(a_m - a_t) > gtol * BALANCE_FACTOR * np.maximum(a_m, a_t)):
             problems.append("cut face areas differ on the two sides")
     pair_keys = np.sort(conv.cut_pairs, axis=1)
-    if len(np.unique(pair_keys[:, 0] * n + pair_keys[:, 1])) * 2 != len(um):
+    n_pairs = len(np.unique(pair_keys[:, 0] * n + pair_keys[:, 1]))
+    if n_pairs * 2 != len(um):
         problems.append("cut_pairs do not list every pair of cells sharing a cut face")
+    if n_pairs != len(pair_keys):  # listed both ways, the two interfaces cycle for every view
+        problems.append(f"{len(pair_keys) - n_pairs} cut pairs are listed more than once")
     if len(conv.cut_pairs):
         ca, cb = conv.cut_pairs[:, 0], conv.cut_pairs[:, 1]
         # the plane separates the pair: cell a behind it, cell b in front
