@@ -185,13 +185,6 @@ def _cut_interfaces(f: _Faces, cs: _CutSides, j: _Joint, cut_planes, snap_tol, t
     # the group's: from the face below (fa) to the face above (fb).
     gp = cut_planes[ida] if len(ida) else np.zeros((0, 4))
     gp = gp * np.where(np.einsum("ij,ij->i", gp[:, :3], cs.group_normal[grp_ab]) < 0, -1.0, 1.0)[:, None]
-    # the cell behind the plane is the one whose centre is behind it (a convex cell lies on one
-    # side of its face's plane): decided by the cells' vertices, not by the labels' sides, so
-    # neither a group normal gone wrong nor a sliver face with a noisy normal turns a pair round
-    vo = j.vert_offsets
-    centre = np.add.reduceat(j.verts, vo[:-1], axis=0) / np.diff(vo)[:, None]
-    swap = np.einsum("ij,ij->i", gp[:, :3], centre[f.face_cell[fb]] - centre[f.face_cell[fa]]) < 0
-    fa, fb, ida, idb = np.where(swap, fb, fa), np.where(swap, fa, fb), np.where(swap, idb, ida), np.where(swap, ida, idb)
     ctri = np.flatnonzero(cs.mask)
     width = max(n_cut_ids, 1)
     tkey = f.tri_face[ctri] * width + cs.cut_id[ctri]
@@ -225,11 +218,31 @@ def _cut_interfaces(f: _Faces, cs: _CutSides, j: _Joint, cut_planes, snap_tol, t
     fa, fb, gp = fa[first], fb[first], gp[first]
     keep = ov > AREA_RTOL * np.minimum(f.area[fa], f.area[fb])
     fa, fb, ov, gp = fa[keep], fb[keep], ov[keep], gp[keep]
-    ckey = f.face_cell[fa] * n_cells + f.face_cell[fb]
-    ucp, cfirst, cinv = np.unique(ckey, return_index=True, return_inverse=True)
-    cut_area = np.bincount(cinv.reshape(-1), weights=ov) if len(ov) else np.zeros(0)
-    cut_pairs = np.stack([ucp // n_cells, ucp % n_cells], axis=1) if len(ucp) else np.zeros((0, 2), np.int64)
-    cut_planes_out = gp[cfirst] if len(ucp) else np.zeros((0, 4))
+    ca, cb = f.face_cell[fa], f.face_cell[fb]
+    # one interface per pair of cells, its plane the one that best separates the two cells'
+    # vertices: among the cut's plane and the two faces' own planes of every face pair, either
+    # way round. The labels' sides can be wrong, a face of a thin cell may lie on a cut of its
+    # group tilted by up to the coplanar tolerance (the far vertices then cross that cut's
+    # plane), and two cells touching on two tilted cuts gave two opposite interfaces
+    cand = np.concatenate([gp, f.planes[fa], -f.planes[fb]])
+    cand = np.concatenate([cand, -cand])  # turned round: cell a in front
+    row = np.tile(np.arange(len(fa)), 6)
+    err = np.zeros(len(cand))
+    vo = j.vert_offsets
+    for cell, sign in ((ca, 1.0), (cb, -1.0)):  # cell a behind the plane, cell b in front
+        nv = np.diff(vo)[cell[row]]
+        r = np.repeat(np.arange(len(cand)), nv)
+        dist = sign * (np.einsum("ij,ij->i", cand[r, :3], j.verts[expand_ranges(vo[cell[row]], nv)]) + cand[r, 3])
+        np.maximum.at(err, r, dist)
+    ukey = np.minimum(ca, cb) * n_cells + np.maximum(ca, cb)
+    ucp, cinv = np.unique(ukey, return_inverse=True)
+    cinv = cinv.reshape(-1)
+    cut_area = np.bincount(cinv, weights=ov, minlength=len(ucp)) if len(ov) else np.zeros(0)
+    # per pair the candidate of least error (ties: the largest overlap, then the first)
+    o = np.lexsort((-ov[row], err, cinv[row]))
+    best = o[np.r_[True, cinv[row[o]][1:] != cinv[row[o]][:-1]]] if len(o) else o
+    cut_pairs = np.stack([ca[row[best]], cb[row[best]]], axis=1) if len(ucp) else np.zeros((0, 2), np.int64)
+    cut_planes_out = cand[best] if len(ucp) else np.zeros((0, 4))
     return _Interfaces(fa, fb, ov, cut_pairs, cut_planes_out, cut_area)
 
 
