@@ -105,9 +105,14 @@ def _cut_sides(labels, scheme: LabelScheme, container_kind: int, cut_planes, abs
     cut_id = np.where(kind == CUT, scheme.cut_id(labels), 0)
     ab_c = np.repeat(np.arange(n_cut_ids), [len(x) for x in absorbed]) if n_cut_ids else np.zeros(0, np.int64)
     ab_l = np.concatenate(absorbed).astype(np.int64) if n_cut_ids else np.zeros(0, np.int64)
-    # cuts through faces of earlier coplanar cuts share their plane: one group
+    # cuts through faces of earlier coplanar cuts share their plane: one group. Only parallel
+    # planes join: a cut also "absorbs" the degenerate slivers along its line of contact with
+    # another cut's face, and grouping those two planes (at any angle) made the group's normal
+    # meaningless, down to an exact 0 whose sign flipped some pairs' planes (fea_bracket .vtu)
     m_cut = scheme.is_cut(ab_l)
-    group = connected_components(n_cut_ids, ab_c[m_cut], scheme.cut_id(ab_l[m_cut]))
+    e_a, e_b = ab_c[m_cut], scheme.cut_id(ab_l[m_cut])
+    par = np.abs(np.einsum("ij,ij->i", cut_planes[e_a, :3], cut_planes[e_b, :3])) > COPLANAR_COS if len(e_a) else e_a > 0
+    group = connected_components(n_cut_ids, e_a[par], e_b[par])
     tri_group = np.where(kind == CUT, group[cut_id] if n_cut_ids else 0, -1)
     cm = kind == CUT
     # side of each cut triangle in its group's frame: the label's side says below (BEHIND)
@@ -213,11 +218,31 @@ def _cut_interfaces(f: _Faces, cs: _CutSides, j: _Joint, cut_planes, snap_tol, t
     fa, fb, gp = fa[first], fb[first], gp[first]
     keep = ov > AREA_RTOL * np.minimum(f.area[fa], f.area[fb])
     fa, fb, ov, gp = fa[keep], fb[keep], ov[keep], gp[keep]
-    ckey = f.face_cell[fa] * n_cells + f.face_cell[fb]
-    ucp, cfirst, cinv = np.unique(ckey, return_index=True, return_inverse=True)
-    cut_area = np.bincount(cinv.reshape(-1), weights=ov) if len(ov) else np.zeros(0)
-    cut_pairs = np.stack([ucp // n_cells, ucp % n_cells], axis=1) if len(ucp) else np.zeros((0, 2), np.int64)
-    cut_planes_out = gp[cfirst] if len(ucp) else np.zeros((0, 4))
+    ca, cb = f.face_cell[fa], f.face_cell[fb]
+    # one interface per pair of cells, its plane the one that best separates the two cells'
+    # vertices: among the cut's plane and the two faces' own planes of every face pair, either
+    # way round. The labels' sides can be wrong, a face of a thin cell may lie on a cut of its
+    # group tilted by up to the coplanar tolerance (the far vertices then cross that cut's
+    # plane), and two cells touching on two tilted cuts gave two opposite interfaces
+    cand = np.concatenate([gp, f.planes[fa], -f.planes[fb]])
+    cand = np.concatenate([cand, -cand])  # turned round: cell a in front
+    row = np.tile(np.arange(len(fa)), 6)
+    err = np.zeros(len(cand))
+    vo = j.vert_offsets
+    for cell, sign in ((ca, 1.0), (cb, -1.0)):  # cell a behind the plane, cell b in front
+        nv = np.diff(vo)[cell[row]]
+        r = np.repeat(np.arange(len(cand)), nv)
+        dist = sign * (np.einsum("ij,ij->i", cand[r, :3], j.verts[expand_ranges(vo[cell[row]], nv)]) + cand[r, 3])
+        np.maximum.at(err, r, dist)
+    ukey = np.minimum(ca, cb) * n_cells + np.maximum(ca, cb)
+    ucp, cinv = np.unique(ukey, return_inverse=True)
+    cinv = cinv.reshape(-1)
+    cut_area = np.bincount(cinv, weights=ov, minlength=len(ucp)) if len(ov) else np.zeros(0)
+    # per pair the candidate of least error (ties: the largest overlap, then the first)
+    o = np.lexsort((-ov[row], err, cinv[row]))
+    best = o[np.r_[True, cinv[row[o]][1:] != cinv[row[o]][:-1]]] if len(o) else o
+    cut_pairs = np.stack([ca[row[best]], cb[row[best]]], axis=1) if len(ucp) else np.zeros((0, 2), np.int64)
+    cut_planes_out = cand[best] if len(ucp) else np.zeros((0, 4))
     return _Interfaces(fa, fb, ov, cut_pairs, cut_planes_out, cut_area)
 
 
