@@ -75,7 +75,7 @@ def candidate_pairs(X: np.ndarray, eye=None, direction=None):
     wi = np.repeat(w, len(X))
     wj = np.tile(np.arange(len(X)), len(w))
     keep = (wj != wi) & ~(wide[wj] & (wj < wi))  # each pair once
-    return np.r_[o[i[near]], wi[keep]], np.r_[o[j[near]], wj[keep]]
+    return np.concatenate([o[i[near]], wi[keep]]), np.concatenate([o[j[near]], wj[keep]])
 
 
 def share_rays(A: np.ndarray, B: np.ndarray, eye=None, direction=None, tol: float = 0.0) -> np.ndarray:
@@ -173,18 +173,22 @@ def pair_codes(X: np.ndarray, i: np.ndarray, j: np.ndarray, eye=None, direction=
     return out
 
 
-def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0):
+def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, label=None):
     """Edges (behind, front) of the exact visibility relation among tets X (g, 4, 3):
     one per pair that shares a view ray, both directions where no plane separates the
-    two (a superset, so such pairs stay together)."""
+    two (a superset, so such pairs stay together). ``label`` (g,): only pairs of equal
+    labels (several groups at once)."""
     i, j = candidate_pairs(X, eye, direction)
+    if label is not None:
+        same = label[i] == label[j]
+        i, j = i[same], j[same]
     if native.kernel() == "native":
         f = native.tet_pairs(X, i, j, eye, direction, tol)
     else:
         f = pair_codes(X, i, j, eye, direction, tol)
     both = f == 2
-    back = np.r_[i[f == 1], j[f == -1], i[both], j[both]]
-    front = np.r_[j[f == 1], i[f == -1], j[both], i[both]]
+    back = np.concatenate([i[f == 1], j[f == -1], i[both], j[both]])
+    front = np.concatenate([j[f == 1], i[f == -1], j[both], i[both]])
     return back, front
 
 
@@ -208,6 +212,19 @@ def _inner_edges(graph: SortGraph, s: np.ndarray, t: np.ndarray, loc: np.ndarray
     return np.where(fwd, a, b), np.where(fwd, b, a)
 
 
+def _pair_inputs(graph: SortGraph, src):
+    """(points float64, tolerance, boundary-tet mask) of the graph's mesh, kept on the graph:
+    per view only the groups' tets are touched."""
+    c = graph.__dict__.get("_pair_inputs")
+    if c is None:
+        pts = np.asarray(src.points, np.float64)
+        boundary = np.zeros(graph.n_tets, bool)
+        boundary[src.boundary_tet] = True
+        c = graph.__dict__["_pair_inputs"] = (pts, REL_TOL * (float(np.linalg.norm(np.ptp(pts, axis=0))) or 1.0),
+                                              boundary)
+    return c
+
+
 def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: list, eye=None, direction=None,
                  max_group: int = MAX_GROUP):
     """Reorder the tets of each cyclic group of the sort exactly; only what really cycles
@@ -217,47 +234,48 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
     interface of the graph, oriented by s (e,), mpvo.orient) or both have a boundary face
     (only imaginary cells lie between them): so those interfaces plus the pairwise
     relation of the group's boundary tets order it (groups of up to ``max_group`` tets;
-    larger ones stay as they are). seq (n,): all nodes back to front, each group
-    contiguous. Returns (seq, groups): the new order and the groups that still cycle (tet
-    arrays, contiguous among the tets of seq)."""
+    larger ones stay as they are). All groups of a view are done together (edges never
+    join two groups). seq (n,): all nodes back to front, each group contiguous. Returns
+    (seq, groups): the new order and the groups that still cycle (tet arrays, contiguous
+    among the tets of seq)."""
     src = graph.__dict__.get("_tet_source")
     if not node_groups or src is None:
         return seq, node_groups
     kind, v = view_vector(eye, direction)
     eye, direction = (v, None) if kind == "eye" else (None, v)
-    pts = np.asarray(src.points, np.float64)
-    tol = REL_TOL * (float(np.linalg.norm(np.ptp(pts, axis=0))) or 1.0)
+    pts, tol, boundary = _pair_inputs(graph, src)
     m = graph.n_tets
-    boundary = np.zeros(m, bool)
-    boundary[src.boundary_tet] = True
-    seq = seq.copy()
+    nodes = np.concatenate(node_groups).astype(np.int64)
+    gi = np.repeat(np.arange(len(node_groups)), [len(g) for g in node_groups])
+    tet = nodes < m
+    n_tets = np.bincount(gi[tet], minlength=len(node_groups))
+    ok = (n_tets >= 2) & (n_tets <= max_group)
+    kept = [node_groups[i] for i in np.flatnonzero(~ok)]  # one tet, or too many: as they are
+    T, gid = nodes[tet & ok[gi]], gi[tet & ok[gi]]
+    if not len(T):
+        return seq, kept
+    loc = np.full(graph.n_nodes, -1, np.int64)
+    loc[T] = np.arange(len(T))
+    back, front = _inner_edges(graph, s, T, loc)
+    same = gid[back] == gid[front]
+    b = np.flatnonzero(boundary[T])
+    pb, pf = pair_relation(pts[src.tets[T[b]]], eye, direction, tol, label=gid[b])
+    back, front = np.concatenate([back[same], b[pb]]), np.concatenate([front[same], b[pf]])
+    labels, levels = condensation_order(len(T), back, front)
+    flat = np.concatenate(levels)
+    rank = np.empty(len(flat), np.int64)
+    rank[flat] = np.arange(len(flat))
+    # inside what still cycles, far to near by centroid: a linear order that breaks the
+    # cycles where few rays disagree (the image does not depend on it: drawn per pixel)
+    depth = _depth(pts[src.tets[T]].mean(axis=1), eye, direction)
+    by = np.lexsort((-depth, rank[labels], gid))
     pos = np.empty(len(seq), np.int64)
     pos[seq] = np.arange(len(seq))
-    loc = np.full(graph.n_nodes, -1, np.int64)
-    out = []
-    for g in node_groups:  # a few groups per view
-        g = np.asarray(g)
-        t = g[g < m].astype(np.int64)
-        if len(t) < 2 or len(t) > max_group:
-            out.append(g)
-            continue
-        loc[t] = np.arange(len(t))
-        back, front = _inner_edges(graph, s, t, loc)
-        loc[t] = -1
-        cen = pts[src.tets[t]].mean(axis=1)
-        b = np.flatnonzero(boundary[t])
-        pb, pf = pair_relation(pts[src.tets[t[b]]], eye, direction, tol)
-        back, front = np.r_[back, b[pb]], np.r_[front, b[pf]]
-        labels, levels = condensation_order(len(t), back, front)
-        flat = np.concatenate(levels)
-        rank = np.empty(len(flat), np.int64)
-        rank[flat] = np.arange(len(flat))
-        # inside what still cycles, far to near by centroid: a linear order that breaks the
-        # cycles where few rays disagree (the image does not depend on it: drawn per pixel)
-        by = np.lexsort((-_depth(cen, eye, direction), rank[labels]))
-        seq[np.sort(pos[t])] = t[by]  # the group's tet positions, in the relation's order
-        size = np.bincount(labels)
-        members = np.argsort(labels, kind="stable")
-        first = np.cumsum(size) - size
-        out += [t[members[first[c]:first[c] + size[c]]] for c in np.flatnonzero(size > 1)]
-    return seq, out
+    p = pos[T]
+    seq = seq.copy()
+    seq[p[np.lexsort((p, gid))]] = T[by]  # each group's tet positions, in the relation's order
+    size = np.bincount(labels)
+    cyc = np.flatnonzero(size[labels] > 1)
+    cyc = cyc[np.argsort(labels[cyc], kind="stable")]
+    cut = np.cumsum(size[size > 1])[:-1]
+    return seq, kept + (np.split(T[cyc], cut) if len(cyc) else [])
