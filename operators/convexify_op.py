@@ -6,7 +6,7 @@ import threading
 
 import bpy
 
-from . import storage
+from . import modal_progress, storage
 from .storage import NeedsActiveTetra, active_tetra
 from .safety import reported
 
@@ -83,11 +83,7 @@ class TETRA_OT_convexify(NeedsActiveTetra, bpy.types.Operator):
         work = self._start(context)
         self._thread = threading.Thread(target=work, daemon=True)
         self._thread.start()
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.progress_begin(0, 1000)
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        return modal_progress.begin(self, context)
 
     def modal(self, context, event):
         wm = context.window_manager
@@ -97,9 +93,7 @@ class TETRA_OT_convexify(NeedsActiveTetra, bpy.types.Operator):
             wm.progress_update(int(1000 * self._state["fraction"]))
             context.workspace.status_text_set(f"Convexify: {self._state['message']} (Esc to cancel)")
             if not self._thread.is_alive():
-                wm.event_timer_remove(self._timer)
-                wm.progress_end()
-                context.workspace.status_text_set(None)
+                modal_progress.end(self, context)
                 return self._finish(context)
         return {"RUNNING_MODAL"} if event.type == "ESC" else {"PASS_THROUGH"}
 

@@ -13,6 +13,7 @@ import bpy
 
 from ..core.errors import MeshError
 from ..core.mesh.series_load import SeriesLoad
+from . import modal_progress
 from .safety import reported
 from .series import series_object
 from .tetra_object import create_or_nothing, select_only
@@ -92,11 +93,7 @@ class TETRA_OT_load_series(bpy.types.Operator):
             return self.execute(context)
         self._pend = _pending.pop(0)
         self._pend.load.start()
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.progress_begin(0, 1000)
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        return modal_progress.begin(self, context)
 
     def modal(self, context, event):
         load = self._pend.load
@@ -120,12 +117,7 @@ class TETRA_OT_load_series(bpy.types.Operator):
         self._stop(context)
 
     def _stop(self, context):
-        wm = context.window_manager
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        wm.progress_end()
-        context.workspace.status_text_set(None)
+        modal_progress.end(self, context)
 
     @staticmethod
     def _done(context, obs):

@@ -13,7 +13,7 @@ import numpy as np
 
 from .contacts import on_container as triangles_on_container
 from .result import CUT, Convexification
-from ..geometry.convexity import cells_beyond
+from ..geometry.convexity import cell_tri_vertex_pairs, cells_beyond
 from ..geometry.triangles import triangle_areas
 from ..graph import pair_join, expand_ranges
 
@@ -332,24 +332,13 @@ def convexity_violations(conv: Convexification, frame=None):
     verts = conv.verts if frame is None else frame.to_local(conv.verts)
     # vertices made by a cut are rounded to float64: up to a few ulps off the planes they lie on
     slack = VERTEX_ULPS * float(np.spacing(np.abs(verts).max())) if len(verts) else 0.0
-    vo, to = conv.cell_vert_offsets, conv.cell_tri_offsets
-    n = conv.n_cells
-    out = np.zeros(n)
-    tri_cell = _rows(to)
-    nv = np.diff(vo)
-    chunk = 2_000_000
-    bounds = np.r_[0, np.cumsum(nv[tri_cell])]
-    starts = np.r_[0, np.flatnonzero(np.diff(bounds[1:] // chunk)) + 1, len(tri_cell)]
-    for s0, s1 in zip(starts[:-1], starts[1:]):  # chunks of (triangle, vertex) pairs
-        t = np.arange(s0, s1)
-        c = nv[tri_cell[t]]
-        tt = np.repeat(t, c)
-        vv = expand_ranges(vo[tri_cell[t]], c)
+    out = np.zeros(conv.n_cells)
+    for tt, vv, cell in cell_tri_vertex_pairs(conv.cell_vert_offsets, conv.cell_tri_offsets, 2_000_000):
         tri = conv.tris[tt]
         det, bound = _orient_rows(verts[tri[:, 0]], verts[tri[:, 1]], verts[tri[:, 2]], verts[vv])
         area2 = np.linalg.norm(np.cross(verts[tri[:, 1]] - verts[tri[:, 0]], verts[tri[:, 2]] - verts[tri[:, 0]]), axis=1)
         dist = np.where(det > bound + area2 * slack, det / np.maximum(area2, 1e-300), 0.0)
-        np.maximum.at(out, tri_cell[tt], dist)
+        np.maximum.at(out, cell, dist)
     return out
 
 

@@ -98,18 +98,23 @@ def is_convex_exact(verts: np.ndarray, tris: np.ndarray, delta: float = 0.0) -> 
 def cells_beyond(verts, tris, vert_offsets, tri_offsets, delta: float = 0.0) -> np.ndarray:
     """(n,) per cell of a cell complex (``Convexification`` layout: tris index ``verts``,
     cell c owning verts[vo[c]:vo[c+1]] and tris[to[c]:to[c+1]]) whether it fails the test."""
-    n = len(vert_offsets) - 1
-    tri_cell = np.repeat(np.arange(n), np.diff(tri_offsets))
+    out = np.zeros(len(vert_offsets) - 1, dtype=bool)
+    for tt, vv, cell in cell_tri_vertex_pairs(vert_offsets, tri_offsets):
+        q = verts[tris[tt]]
+        hit = beyond(q[:, 0], q[:, 1], q[:, 2], verts[vv], delta)
+        out[cell[hit]] = True
+    return out
+
+
+def cell_tri_vertex_pairs(vert_offsets, tri_offsets, chunk: int = PAIR_CHUNK):
+    """Every (triangle, vertex) pair of each cell of a cell complex, in blocks of about
+    ``chunk`` pairs: yields (triangle indices, vertex indices, their cell), each (k,)."""
+    tri_cell = np.repeat(np.arange(len(vert_offsets) - 1), np.diff(tri_offsets))
     nv = np.diff(vert_offsets)
-    out = np.zeros(n, dtype=bool)
     bounds = np.r_[0, np.cumsum(nv[tri_cell])]
-    starts = np.r_[0, np.flatnonzero(np.diff(bounds[1:] // PAIR_CHUNK)) + 1, len(tri_cell)]
-    for s0, s1 in zip(starts[:-1], starts[1:]):  # blocks of (triangle, vertex) pairs
+    starts = np.r_[0, np.flatnonzero(np.diff(bounds[1:] // chunk)) + 1, len(tri_cell)]
+    for s0, s1 in zip(starts[:-1], starts[1:]):  # blocks of pairs, not a loop per cell
         t = np.arange(s0, s1)
         cnt = nv[tri_cell[t]]
         tt = np.repeat(t, cnt)
-        vv = expand_ranges(vert_offsets[tri_cell[t]], cnt)
-        q = verts[tris[tt]]
-        hit = beyond(q[:, 0], q[:, 1], q[:, 2], verts[vv], delta)
-        out[tri_cell[tt[hit]]] = True
-    return out
+        yield tt, expand_ranges(vert_offsets[tri_cell[t]], cnt), tri_cell[tt]
