@@ -163,7 +163,8 @@ def sort_view(n: int, ptr: np.ndarray, he: np.ndarray, src: np.ndarray, dst: np.
     ptr (n+1,) int32, he (2e, 2) int32 (other, iface*2 + is_dst), src/dst (e,) int32,
     plane (e, 4) float64, h (4,) the viewer's homogeneous point. Returns (seq (n,) int32
     all nodes back to front, spans (g, 2) [start, end) of the cyclic groups in seq,
-    levels, stalled: number of nodes left when the plain Kahn sort stalled)."""
+    levels, stalled: number of nodes left when the plain Kahn sort stalled, sgn (e,) int8
+    the sign of every interface's plane at h, the orientation the sort used)."""
     lib = lib or library()
     e = len(src)
     seq = np.empty(n, dtype=np.int32)
@@ -176,7 +177,7 @@ def sort_view(n: int, ptr: np.ndarray, he: np.ndarray, src: np.ndarray, dst: np.
                             seq, gp, ctypes.byref(ng), ctypes.byref(nl))
     if left < 0:
         raise MemoryError("tc_sort_view: out of memory") if left == -1 else ValueError("tc_sort_view: bad input")
-    return seq, gp[:2 * ng.value].reshape(-1, 2).astype(np.int64), nl.value, left
+    return seq, gp[:2 * ng.value].reshape(-1, 2).astype(np.int64), nl.value, left, sgn[:e]
 
 
 def _f64(a):
@@ -271,7 +272,8 @@ def self_test(lib) -> None:
     np.cumsum(np.bincount(owner, minlength=n), out=ptr[1:])
     e = len(src)
     he = half_edges(ptr, np.where(order < e, order, order - e), np.concatenate([dst, src])[order], order < e)
-    seq, spans, levels, left = sort_view(n, ptr, he, src, dst, plane, np.array([0, 0, 0, 1.0]), lib)
+    seq, spans, levels, left, sgn = sort_view(n, ptr, he, src, dst, plane, np.array([0, 0, 0, 1.0]), lib)
+    assert sgn.tolist() == [1, 1, 1, 1, 1, -1], f"sort self-test: signs {sgn.tolist()}"
     assert left == 4, f"sort self-test: {left} nodes left at the stall, expected 4"
     assert seq[:3].tolist() == [4, 5, 7] and seq[3] == 6, f"sort self-test: order {seq.tolist()}"
     assert sorted(seq[4:7].tolist()) == [0, 1, 2] and seq[7] == 3, f"sort self-test: order {seq.tolist()}"

@@ -337,7 +337,7 @@ def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, met
     if resolve and node_groups:
         from .tet_pairs import order_groups
 
-        if s is None:  # the native sort orients in C; the numpy orientation only when groups need it
+        if s is None:
             s = orient(graph, eye, direction)
         # every group of two or more tets is reordered by the exact eye position, not by the
         # signs alone (counting one that stays as it was only costs a re-sort)
@@ -370,8 +370,8 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     kind, v = view_vector(eye, direction)
     h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
     ptr, he = _native_tables(graph)
-    seq, spans, n_levels, _ = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, h)
-    return _resolved(graph, None, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
+    seq, spans, n_levels, _, sgn = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, h)
+    return _resolved(graph, sgn, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
                      n_levels, kernel="native")
 
 
