@@ -7,8 +7,8 @@ from tetra_convexify.core import native
 from tetra_convexify.core.visibility.mpvo import orient
 from tetra_convexify.core.visibility.order_check import check_order
 from tetra_convexify.core.visibility.sortgraph import build_sort_graph
-from tetra_convexify.core.visibility.tet_pairs import (_FACES, candidate_pairs, front_of, order_groups, pair_codes,
-                                                      share_rays)
+from tetra_convexify.core.visibility.tet_pairs import (_FACES, candidate_pairs, front_of, near_pairs, order_groups,
+                                                      pair_codes, share_rays)
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_sample, pinwheel_view
 
 from helpers import random_views
@@ -129,3 +129,25 @@ def test_native_relation_equals_the_numpy_reference(view):
     nat = native.tet_pairs(X, i, j, tol=1e-9, **view)
     assert len(i) > 1000 and {0, 1, -1} <= set(ref.tolist())
     assert np.array_equal(ref, nat)
+
+
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+@pytest.mark.parametrize("perspective", [False, True])
+def test_native_sweep_pairs_equal_the_numpy_reference(perspective):
+    rng = np.random.default_rng(10)
+    q = rng.normal(size=(3000, 3))
+    if perspective:
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+    r = rng.uniform(0.0, 0.08 if perspective else 0.3, size=len(q))
+    key = q[:, 0]
+    o = np.argsort(key - r, kind="stable")
+    q, r, key = q[o], r[o], key[o]
+    hi = np.searchsorted(key - r, key + r, side="right")
+    ref = near_pairs(q, r, hi, perspective)
+    nat = native.near_pairs(q, r, hi, perspective)
+    assert len(ref[0]) > 1000
+    assert np.array_equal(ref[0], nat[0]) and np.array_equal(ref[1], nat[1])
+    # and nothing the sweep skips is near: every pair by brute force
+    d = (np.arccos(np.clip(q @ q.T, -1, 1)) if perspective else np.linalg.norm(q[:, None] - q[None], axis=2))
+    i, j = np.nonzero(np.triu(d <= (r[:, None] + r[None]) + (1e-12 if perspective else 0), 1))
+    assert set(zip(i.tolist(), j.tolist())) == set(zip(ref[0].tolist(), ref[1].tolist()))

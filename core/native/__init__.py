@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 4  # must equal TC_ABI in kernels.c
+ABI = 5  # must equal TC_ABI in kernels.c
 
 
 class NativeUnavailable(RuntimeError):
@@ -74,6 +74,8 @@ def _bind(lib):
     lib.tc_manifold_edge_pairs.argtypes = [i64, i64, i64p, i64p, i64p, i64p]
     lib.tc_tet_pairs.restype = _i32
     lib.tc_tet_pairs.argtypes = [i64, _f64p, i64, i64p, i64p, _i32, _f64p, ctypes.c_double, _i8p]
+    lib.tc_near_pairs.restype = i64
+    lib.tc_near_pairs.argtypes = [i64, _f64p, _f64p, i64p, _i32, i64, i64p, i64p]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref]
@@ -246,6 +248,19 @@ def tet_pairs(X: np.ndarray, i: np.ndarray, j: np.ndarray, eye=None, direction=N
     return out[:len(i)]
 
 
+def near_pairs(q: np.ndarray, r: np.ndarray, hi: np.ndarray, perspective: bool, lib=None):
+    """(i, j) pairs j in (i, hi[i]) of a sweep whose centres q (g, 3) lie within r_i + r_j
+    (an angle between unit vectors when ``perspective``): tet_pairs.candidate_pairs'."""
+    q, r = _f64(q).reshape(-1, 3), _f64(r)
+    hi = np.ascontiguousarray(hi, np.int64)
+    cap = int(np.maximum(hi - np.arange(1, len(hi) + 1), 0).sum())
+    oi, oj = np.empty(max(cap, 1), np.int64), np.empty(max(cap, 1), np.int64)
+    k = (lib or library()).tc_near_pairs(len(q), q, r, hi, int(perspective), cap, oi, oj)
+    if k < 0:
+        raise ValueError("tc_near_pairs: hi out of range")
+    return oi[:k], oj[:k]
+
+
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:
     """(2e, 2) int32 rows (other, iface*2 + is_dst) from a SortGraph's csr."""
     he = np.empty((len(iface), 2), dtype=np.int32)
@@ -309,6 +324,9 @@ def self_test(lib) -> None:
          tet_pairs(X, i[2:3], j[2:3], eye=np.array([-3.0, -3, -3]), lib=lib)[0],
          tet_pairs(X, i[3:], j[3:], eye=np.array([3.0, 3, 3]), lib=lib)[0]]
     assert r == [-1, 0, -1, 1], f"tet_pairs self-test: {r}"
+    # near pairs: three points on a line 1 apart, radii 0.6: neighbours only
+    pi, pj = near_pairs(np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]]), np.full(3, 0.6), np.array([3, 3, 3]), False, lib)
+    assert pi.tolist() == [0, 1] and pj.tolist() == [1, 2], f"near_pairs self-test: {pi.tolist()} {pj.tolist()}"
     h1, h2 = manifold_edge_pairs(tris, 8, lib)  # a closed surface: every edge twice, opposite
     assert len(h1) == 18 and np.all(tris.ravel()[h1] == tris[h2 // 3, (h2 % 3 + 1) % 3]), \
         "manifold_edge_pairs self-test"

@@ -63,19 +63,30 @@ def candidate_pairs(X: np.ndarray, eye=None, direction=None):
     o = o[np.argsort(key[o] - r[o], kind="stable")]
     key, q, r = key[o], q[o], r[o]
     hi = np.searchsorted(key - r, key + r, side="right")
-    start = np.arange(len(key)) + 1
+    if native.kernel() == "native":
+        i, j = native.near_pairs(q, r, hi, direction is None)
+    else:
+        i, j = near_pairs(q, r, hi, direction is None)
+    wi = np.repeat(w, len(X))
+    wj = np.tile(np.arange(len(X)), len(w))
+    keep = (wj != wi) & ~(wide[wj] & (wj < wi))  # each pair once
+    return np.concatenate([o[i], wi[keep]]), np.concatenate([o[j], wj[keep]])
+
+
+def near_pairs(q: np.ndarray, r: np.ndarray, hi: np.ndarray, perspective: bool):
+    """(i, j) with i < j < hi[i] whose centres q (g, 3) lie within r_i + r_j (the angle
+    between unit directions when ``perspective``): the numpy reference of
+    native.near_pairs."""
+    start = np.arange(len(q)) + 1
     n = np.maximum(hi - start, 0)
-    i = np.repeat(np.arange(len(key)), n)
+    i = np.repeat(np.arange(len(q)), n)
     j = expand_ranges(start, n)
-    if direction is not None:
+    if not perspective:
         near = np.linalg.norm(q[i] - q[j], axis=1) <= r[i] + r[j]
     else:
         ang = np.arccos(np.clip(np.einsum("ki,ki->k", q[i], q[j]), -1, 1))
         near = ang <= r[i] + r[j] + 1e-12
-    wi = np.repeat(w, len(X))
-    wj = np.tile(np.arange(len(X)), len(w))
-    keep = (wj != wi) & ~(wide[wj] & (wj < wi))  # each pair once
-    return np.concatenate([o[i[near]], wi[keep]]), np.concatenate([o[j[near]], wj[keep]])
+    return i[near], j[near]
 
 
 def share_rays(A: np.ndarray, B: np.ndarray, eye=None, direction=None, tol: float = 0.0) -> np.ndarray:

@@ -21,7 +21,7 @@
 #define TC_API __attribute__((visibility("default")))
 #endif
 
-#define TC_ABI 4
+#define TC_ABI 5
 #define TC_ENOMEM (-1)
 #define TC_EINPUT (-2)
 
@@ -513,4 +513,36 @@ TC_API int32_t tc_tet_pairs(int64_t g, const double *X, int64_t k, const int64_t
         out[q] = (int8_t)(f == 0 ? 2 : f);
     }
     return 0;
+}
+
+/* Candidate tet pairs of a sweep (tet_pairs.candidate_pairs is the numpy reference): tets
+ * sorted by the low end of their sweep interval; tet j > i is tested while j < hi[i]. A
+ * pair is kept when the centres q (g, 3) are within the radii's sum: a distance
+ * (orthographic) or the angle between unit directions (perspective). Returns the number
+ * of pairs written to oi, oj (at most cap). */
+TC_API int64_t tc_near_pairs(int64_t g, const double *q, const double *r, const int64_t *hi, int32_t persp,
+                             int64_t cap, int64_t *oi, int64_t *oj) {
+    int64_t k = 0;
+    for (int64_t i = 0; i < g; i++) {
+        if (hi[i] > g) return TC_EINPUT;
+        const double *a = q + 3 * i;
+        for (int64_t j = i + 1; j < hi[i]; j++) {
+            const double *b = q + 3 * j;
+            int near;
+            if (persp) {
+                double d = tc_dot(a, b);
+                d = d < -1 ? -1 : (d > 1 ? 1 : d);
+                near = acos(d) <= r[i] + r[j] + 1e-12;
+            } else {
+                double e[3];
+                tc_sub(a, b, e);
+                near = tc_norm(e) <= r[i] + r[j];
+            }
+            if (near) {
+                if (k >= cap) return TC_EINPUT;
+                oi[k] = i; oj[k] = j; k++;
+            }
+        }
+    }
+    return k;
 }
