@@ -1,7 +1,7 @@
 """Per-view visibility sort speed, 10k to 1.3M tets, all methods side by side in one run.
 
     .venv/bin/python bench/sort.py [--quick] [--views N] [--sizes 10000 100000 ...]
-                                   [--conv hand|convexify|both]
+                                   [--conv hand|convexify|both] [--samples gears:2 proxy:4]
 
 Mesh: the tunnel block sample (a block with three square tunnels, genus 3, concave) at
 the smallest size reaching each target. Two convexifications (``--conv``, default both):
@@ -136,18 +136,38 @@ def _with_kernel(name, f):
             os.environ[native.ENV_KERNEL] = old
 
 
-def bench_one(target: int, n_views: int, conv_kind: str, repeat: int = 3):
+def tunnel_case(target: int, conv_kind: str):
+    """The tunnel block of about ``target`` tets, with hand-made or convexified cells."""
     size = size_for("tunnel_block", target)
     if conv_kind == "convexify":
         from tetra_convexify.core.convexify.cutting import convexify
         from tetra_convexify.sample_scenes.generators import make_sample
 
         mesh = make_sample("tunnel_block", size)
-        conv = convexify(mesh, candidates=5, seed=0)
-    else:
-        from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
+        return mesh, convexify(mesh, candidates=5, seed=0)
+    from tetra_convexify.sample_scenes.gen_blocks import voxel_mesh_and_boxes
 
-        mesh, conv = voxel_mesh_and_boxes(tunnel_keep(size))
+    return voxel_mesh_and_boxes(tunnel_keep(size))
+
+
+def sample_case(spec: str):
+    """``name:size`` of a sample (or ``proxy:size``, the SPX-like channel cylinder),
+    convexified at k = 20, seed 0: meshes with many imaginary cells and cyclic groups."""
+    from tetra_convexify.core.convexify.cutting import convexify
+
+    name, _, size = spec.partition(":")
+    if name == "proxy":
+        from tetra_convexify.sample_scenes.gen_channels import make_channel_cylinder
+
+        mesh = make_channel_cylinder(size=int(size or 4))
+    else:
+        from tetra_convexify.sample_scenes.generators import make_sample
+
+        mesh = make_sample(name, int(size)) if size else make_sample(name)
+    return mesh, convexify(mesh, candidates=20, seed=0)
+
+
+def bench_one(mesh, conv, n_views: int, repeat: int = 3):
     t0 = time.perf_counter()
     graph = build_sort_graph(mesh, conv)
     tets_graph = graph.tets_only
@@ -186,10 +206,14 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3, help="sorts per view and method; the fastest counts")
     ap.add_argument("--conv", choices=("hand", "convexify", "both"), default="hand",
                     help="imaginary cells: exact voxel boxes built by hand, core.convexify, or both")
+    ap.add_argument("--samples", nargs="*", default=[], metavar="NAME:SIZE",
+                    help="also samples convexified at k = 20 (e.g. gears:2, proxy:4): many imaginary cells, "
+                         "cyclic groups ordered in the exact sort")
     args = ap.parse_args(argv)
     if native.kernel() != "native":
         print(f"warning: native kernels unavailable ({native.status()['reason']}); 'native' runs numpy")
-    sizes = args.sizes or ([10_000, 100_000] if args.quick else [10_000, 30_000, 100_000, 500_000, 1_300_000])
+    sizes = args.sizes if args.sizes is not None else (
+        [10_000, 100_000] if args.quick else [10_000, 30_000, 100_000, 500_000, 1_300_000])  # --sizes alone: none
     n_views = args.views or (4 if args.quick else 6)
     bw = copy_bandwidth()
     print(f"per-view sort, median over {n_views} views of the best of {args.repeat}; Mc/s = million tets per second; "
@@ -200,8 +224,10 @@ def main(argv=None):
     print(head)
     print("-" * len(head))
     kinds = ("hand", "convexify") if args.conv == "both" else (args.conv,)
-    for n, kind in ((n, kind) for n in sizes for kind in kinds):
-        mesh, graph, build, med, lv = bench_one(n, n_views, kind, args.repeat)
+    cases = [(kind, lambda n=n, kind=kind: tunnel_case(n, kind)) for n in sizes for kind in kinds]
+    cases += [(spec.split(":")[0], lambda spec=spec: sample_case(spec)) for spec in args.samples]
+    for kind, make in cases:
+        mesh, graph, build, med, lv = bench_one(*make(), n_views, args.repeat)
         cell = lambda k: f"{med[k] * 1e3:6.1f}ms {mesh.n_tets / med[k] / 1e6:5.1f}"  # noqa: E731
         nbytes = kernel_bytes(graph)
         print(f"{kind:>9} {mesh.n_tets:9d} {graph.n_imaginary:6d} {lv:5d} {build:7.2f} | {cell('native')} "
