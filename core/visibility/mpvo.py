@@ -332,13 +332,12 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
 def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy"):
     """The finished order, with the tets of every cyclic group ordered by their exact
     relation (tet_pairs.py; "windows": after the ray windows of group_resolve.py), unless
-    ``resolve`` is False."""
+    ``resolve`` is False. s (e,): the interface signs the sort used (numpy's orientation, or
+    the native kernel's)."""
     resolved = 0
     if resolve and node_groups:
         from .tet_pairs import order_groups
 
-        if s is None:
-            s = orient(graph, eye, direction)
         # every group of two or more tets is reordered by the exact eye position, not by the
         # signs alone (counting one that stays as it was only costs a re-sort)
         resolved = sum(1 for g in node_groups if np.count_nonzero(g < graph.n_tets) >= 2)  # per group

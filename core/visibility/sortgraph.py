@@ -185,7 +185,7 @@ def build_sort_graph(mesh: TetMesh, conv=None, seams: bool = True, seam_tol: flo
     plane = np.concatenate([q[2] for q in parts])
     kind = np.concatenate([np.full(len(q[0]), q[3], dtype=np.int8) for q in parts])
     graph = SortGraph(m, a, src, dst, plane, kind)
-    graph.__dict__["_tet_source"] = mesh  # the tets' vertices, for tet_pairs.refine_groups
+    graph.__dict__["_tet_source"] = mesh  # the tets' vertices, for tet_pairs.order_groups
     if conv is not None and hasattr(conv, "face_loops"):
         # the faces group_resolve orders cyclic groups by, built there on first use
         graph.__dict__["_face_geometry_source"] = (mesh, conv)
