@@ -7,7 +7,8 @@ from tetra_convexify.core import native
 from tetra_convexify.core.visibility.mpvo import orient
 from tetra_convexify.core.visibility.order_check import check_order
 from tetra_convexify.core.visibility.sortgraph import build_sort_graph
-from tetra_convexify.core.visibility.tet_pairs import (_FACES, candidate_pairs, front_of, near_pairs, order_groups,
+from tetra_convexify.core.visibility.tet_pairs import (_FACES, _pair_inputs, candidate_pairs, front_of, near_pairs, order_groups,
+                                                       pair_relation,
                                                       pair_codes, share_rays)
 from tetra_convexify.sample_scenes.generators import make_cube_grid, make_sample, pinwheel_view
 
@@ -151,3 +152,70 @@ def test_native_sweep_pairs_equal_the_numpy_reference(perspective):
     d = (np.arccos(np.clip(q @ q.T, -1, 1)) if perspective else np.linalg.norm(q[:, None] - q[None], axis=2))
     i, j = np.nonzero(np.triu(d <= (r[:, None] + r[None]) + (1e-12 if perspective else 0), 1))
     assert set(zip(i.tolist(), j.tolist())) == set(zip(ref[0].tolist(), ref[1].tolist()))
+
+
+def _boundary_tets(mesh, rng):
+    """(X (b, 4, 3) jittered, bmask (b,), label (b,)) of a mesh's boundary tets, in two labels."""
+    g = build_sort_graph(mesh)
+    pts, _, bmask = _pair_inputs(g, mesh)
+    b = np.flatnonzero(bmask)
+    X = pts[mesh.tets[b]] + rng.normal(scale=0.03, size=(len(b), 4, 3))  # tets touch, overlap and separate
+    return X, bmask[b], rng.integers(0, 2, len(b)).astype(np.int32)
+
+
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+@pytest.mark.parametrize("view", [{"eye": np.array([9.0, -7.0, 5.0])}, {"direction": np.array([0.3, -0.8, 0.52])}])
+def test_grid_relation_equals_the_numpy_sweep(view, monkeypatch):
+    # native.group_pairs (screen grid, facing filter, one pass) against pair_relation's
+    # numpy path (sweep candidates, facing filter, pair_codes): the same edges
+    rng = np.random.default_rng(11)
+    mesh = make_cube_grid((5, 5, 5), keep=rng.random((5, 5, 5)) < 0.5)
+    X, bmask, label = _boundary_tets(mesh, rng)
+    nat = pair_relation(X, tol=1e-9, label=label, bmask=bmask, **view)
+    monkeypatch.setenv(native.ENV_KERNEL, "numpy")
+    ref = pair_relation(X, tol=1e-9, label=label, bmask=bmask, **view)
+    edges = lambda r: set(zip(r[0].tolist(), r[1].tolist()))  # noqa: E731
+    assert len(ref[0]) > 300 and edges(nat) == edges(ref)
+    assert (label[ref[0]] == label[ref[1]]).all()
+
+
+@pytest.mark.parametrize("kernel", ["native", "numpy"])
+def test_eye_inside_a_hole_gets_an_exact_order(kernel, monkeypatch):
+    # the eye in an empty voxel among the tets: tets all around it (wide ones, paired by
+    # cones from the eye), still an order with no ray violation
+    if kernel == "native" and native.kernel() != "native":
+        pytest.skip("the native library does not load here")
+    monkeypatch.setenv(native.ENV_KERNEL, kernel)
+    rng = np.random.default_rng(12)
+    keep = rng.random((5, 5, 5)) < 0.5
+    keep[2, 2, 2] = False
+    mesh = make_cube_grid((5, 5, 5), keep=keep)
+    for eye in ([2.41, 2.57, 2.52], [2.3, 2.6, 2.45]):  # off the grid's planes (an eye on one: both orders)
+        view = {"eye": np.array(eye)}
+        seq, new, groups = _order_as_one_group(mesh, rng, view)
+        assert check_order(mesh, seq, resolution=48, **view).violations > 0
+        assert groups == []
+        assert check_order(mesh, new, resolution=48, **view).violations == 0
+
+
+def test_facing_filter_keeps_only_pairs_across_imaginary_cells():
+    # two unit cubes one behind the other along z, seen along -z: the
+    # front cube's ray leaves it through its bottom (away) face and enters the back cube
+    # through its top (toward) face, so exactly the front cube's bottom tets precede the back
+    # cube's top tets; the reverse pair of faces never follows along a ray
+    mesh = make_cube_grid((1, 1, 3), keep=np.array([True, False, True]).reshape(1, 1, 3))
+    g = build_sort_graph(mesh)
+    pts, _, bmask = _pair_inputs(g, mesh)
+    X = pts[mesh.tets]
+    back, front = pair_relation(X, direction=np.array([0, 0, -1.0]), bmask=bmask)  # side faces: edge-on
+    cz = X.mean(axis=1)[:, 2]
+    assert len(back) > 0 and (cz[back] < 1).all() and (cz[front] > 2).all()
+    n = X[:, _FACES]
+    normal = np.cross(n[:, :, 1] - n[:, :, 0], n[:, :, 2] - n[:, :, 0])
+    bottom = ((bmask[:, None] >> np.arange(4)) & 1).astype(bool) & (normal[:, :, 2] < -1e-9)
+    top = ((bmask[:, None] >> np.arange(4)) & 1).astype(bool) & (normal[:, :, 2] > 1e-9)
+    assert top[back].any(axis=1).all() and bottom[front].any(axis=1).all()
+    # and seen from below, the same pairs the other way round
+    b2, f2 = pair_relation(X, direction=np.array([0, 0, 1.0]), bmask=bmask)
+    assert (cz[b2] > 2).all() and (cz[f2] < 1).all()
+    assert set(zip(b2.tolist(), f2.tolist())) == set(zip(front.tolist(), back.tolist()))

@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 5  # must equal TC_ABI in kernels.c
+ABI = 6  # must equal TC_ABI in kernels.c
 
 
 class NativeUnavailable(RuntimeError):
@@ -32,6 +32,7 @@ _state: dict | None = None  # {"lib": CDLL | None, "path": str | None, "reason":
 
 _i32p = np.ctypeslib.ndpointer(np.int32, flags="C_CONTIGUOUS")
 _i8p = np.ctypeslib.ndpointer(np.int8, flags="C_CONTIGUOUS")
+_u8p = np.ctypeslib.ndpointer(np.uint8, flags="C_CONTIGUOUS")
 _f64p = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
 _i32 = ctypes.c_int32
 _i32ref = ctypes.POINTER(ctypes.c_int32)
@@ -76,6 +77,8 @@ def _bind(lib):
     lib.tc_tet_pairs.argtypes = [i64, _f64p, i64, i64p, i64p, _i32, _f64p, ctypes.c_double, _i8p]
     lib.tc_near_pairs.restype = i64
     lib.tc_near_pairs.argtypes = [i64, _f64p, _f64p, i64p, _i32, i64, i64p, i64p]
+    lib.tc_group_pairs.restype = i64
+    lib.tc_group_pairs.argtypes = [i64, _f64p, _i32p, _u8p, _i32, _f64p, ctypes.c_double, i64, i64p, i64p, _i8p]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref]
@@ -261,6 +264,30 @@ def near_pairs(q: np.ndarray, r: np.ndarray, hi: np.ndarray, perspective: bool, 
     return oi[:k], oj[:k]
 
 
+def group_pairs(X: np.ndarray, label: np.ndarray, bmask: np.ndarray, eye=None, direction=None, tol: float = 0.0,
+                lib=None):
+    """(i, j, code) for the boundary tets X (g, 4, 3) of a view's groups (label (g,), pairs
+    of equal labels; bmask (g,) uint8: bit l for a boundary local face l): every pair that
+    can follow each other along a ray across imaginary cells, code as tet_pairs (+1 j in
+    front, -1 i, 2 both): tet_pairs.pair_relation's candidates, facing filter and codes."""
+    X = _f64(X).reshape(-1, 12)
+    label = np.ascontiguousarray(label, np.int32)
+    bmask = np.ascontiguousarray(bmask, np.uint8)
+    view = _f64(eye if eye is not None else direction)
+    lib = lib or library()
+    cap = 16 * len(X) + 1024
+    while True:
+        oi, oj, oc = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int8)
+        k = lib.tc_group_pairs(len(X), X, label, bmask, int(eye is not None), view, float(tol), cap, oi, oj, oc)
+        if k == -1:
+            raise MemoryError("tc_group_pairs: out of memory")
+        if k < 0:
+            raise ValueError("tc_group_pairs: bad input")
+        if k <= cap:
+            return oi[:k], oj[:k], oc[:k]
+        cap = int(k)
+
+
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:
     """(2e, 2) int32 rows (other, iface*2 + is_dst) from a SortGraph's csr."""
     he = np.empty((len(iface), 2), dtype=np.int32)
@@ -324,6 +351,12 @@ def self_test(lib) -> None:
          tet_pairs(X, i[2:3], j[2:3], eye=np.array([-3.0, -3, -3]), lib=lib)[0],
          tet_pairs(X, i[3:], j[3:], eye=np.array([3.0, 3, 3]), lib=lib)[0]]
     assert r == [-1, 0, -1, 1], f"tet_pairs self-test: {r}"
+    # group pairs: A and A + 2z seen from above: the upper one in front; a third tet of
+    # another label and one without boundary faces pair with nothing
+    Y = np.stack([A, A + [0, 0, 2], A + [0, 0, 4], A + [0, 0, 6]])
+    gi, gj, gc = group_pairs(Y, np.array([0, 0, 1, 0]), np.array([15, 15, 15, 0], np.uint8),
+                             direction=np.array([0, 0, -1.0]), lib=lib)
+    assert (gi.tolist(), gj.tolist(), gc.tolist()) == ([0], [1], [1]), f"group_pairs self-test: {gi} {gj} {gc}"
     # near pairs: three points on a line 1 apart, radii 0.6: neighbours only
     pi, pj = near_pairs(np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]]), np.full(3, 0.6), np.array([3, 3, 3]), False, lib)
     assert pi.tolist() == [0, 1] and pj.tolist() == [1, 2], f"near_pairs self-test: {pi.tolist()} {pj.tolist()}"

@@ -184,19 +184,49 @@ def pair_codes(X: np.ndarray, i: np.ndarray, j: np.ndarray, eye=None, direction=
     return out
 
 
-def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, label=None):
+def facing(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None):
+    """(away, toward) (g,) bool per tet X (g, 4, 3): whether one of its boundary faces (bit l
+    of bmask (g,) set: local face l, opposite vertex l) faces away from the viewer (a ray
+    leaves the tet through it) or towards the viewer (a ray enters through it)."""
+    F = X[:, _FACES]                                              # (g, 4, 3, 3)
+    n = np.cross(F[:, :, 1] - F[:, :, 0], F[:, :, 2] - F[:, :, 0])
+    inward = np.einsum("gli,gli->gl", n, X - F[:, :, 0]) > 0      # an inverted tet
+    if direction is not None:
+        s = -(n @ np.asarray(direction, float))
+    else:
+        s = np.einsum("gli,gli->gl", n, np.asarray(eye, float) - F[:, :, 0])
+    s = np.where(inward, -s, s)
+    isb = ((np.asarray(bmask, np.uint8)[:, None] >> np.arange(4, dtype=np.uint8)) & 1).astype(bool)
+    return ((s < 0) & isb).any(axis=1), ((s > 0) & isb).any(axis=1)
+
+
+def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, label=None, bmask=None):
     """Edges (behind, front) of the exact visibility relation among tets X (g, 4, 3):
     one per pair that shares a view ray, both directions where no plane separates the
     two (a superset, so such pairs stay together). ``label`` (g,): only pairs of equal
-    labels (several groups at once)."""
-    i, j = candidate_pairs(X, eye, direction)
-    if label is not None:
-        same = label[i] == label[j]
-        i, j = i[same], j[same]
-    if native.kernel() == "native":
-        f = native.tet_pairs(X, i, j, eye, direction, tol)
+    labels (several groups at once). ``bmask`` (g,): the tets' boundary local faces; then
+    only pairs that can follow each other along a ray with imaginary cells between them
+    count: the ray leaves the front tet through a boundary face facing away from the viewer
+    and enters the back one through a face facing the viewer (native.group_pairs, the
+    same relation from a screen-space grid, when the kernels run)."""
+    if bmask is not None and native.kernel() == "native":
+        lab = np.zeros(len(X), np.int32) if label is None else label
+        i, j, f = native.group_pairs(X, lab, bmask, eye, direction, tol)
     else:
-        f = pair_codes(X, i, j, eye, direction, tol)
+        i, j = candidate_pairs(X, eye, direction)
+        if label is not None:
+            same = label[i] == label[j]
+            i, j = i[same], j[same]
+        if bmask is not None:
+            away, toward = facing(X, bmask, eye, direction)
+            use = (away[i] & toward[j]) | (away[j] & toward[i])
+            i, j = i[use], j[use]
+        if native.kernel() == "native":
+            f = native.tet_pairs(X, i, j, eye, direction, tol)
+        else:
+            f = pair_codes(X, i, j, eye, direction, tol)
+        if bmask is not None:  # the front tet's ray leaves through an away face, the back one's enters
+            f = np.where(((f == 1) & ~(away[j] & toward[i])) | ((f == -1) & ~(away[i] & toward[j])), 0, f)
     both = f == 2
     back = np.concatenate([i[f == 1], j[f == -1], i[both], j[both]])
     front = np.concatenate([j[f == 1], i[f == -1], j[both], i[both]])
@@ -224,15 +254,15 @@ def _inner_edges(graph: SortGraph, s: np.ndarray, t: np.ndarray, loc: np.ndarray
 
 
 def _pair_inputs(graph: SortGraph, src):
-    """(points float64, tolerance, boundary-tet mask) of the graph's mesh, kept on the graph:
-    per view only the groups' tets are touched."""
+    """(points float64, tolerance, boundary local faces (m,) uint8: bit l for local face l) of
+    the graph's mesh, kept on the graph: per view only the groups' tets are touched."""
     c = graph.__dict__.get("_pair_inputs")
     if c is None:
         pts = np.asarray(src.points, np.float64)
-        boundary = np.zeros(graph.n_tets, bool)
-        boundary[src.boundary_tet] = True
+        bmask = np.zeros(graph.n_tets, np.uint8)
+        np.bitwise_or.at(bmask, src.boundary_tet, (1 << src.boundary_local).astype(np.uint8))
         c = graph.__dict__["_pair_inputs"] = (pts, REL_TOL * (float(np.linalg.norm(np.ptp(pts, axis=0))) or 1.0),
-                                              boundary)
+                                              bmask)
     return c
 
 
@@ -254,7 +284,7 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
         return seq, node_groups
     kind, v = view_vector(eye, direction)
     eye, direction = (v, None) if kind == "eye" else (None, v)
-    pts, tol, boundary = _pair_inputs(graph, src)
+    pts, tol, bmask = _pair_inputs(graph, src)
     m = graph.n_tets
     nodes = np.concatenate(node_groups).astype(np.int64)
     gi = np.repeat(np.arange(len(node_groups)), [len(g) for g in node_groups])
@@ -269,8 +299,8 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
     loc[T] = np.arange(len(T))
     back, front = _inner_edges(graph, s, T, loc)
     same = gid[back] == gid[front]
-    b = np.flatnonzero(boundary[T])
-    pb, pf = pair_relation(pts[src.tets[T[b]]], eye, direction, tol, label=gid[b])
+    b = np.flatnonzero(bmask[T])
+    pb, pf = pair_relation(pts[src.tets[T[b]]], eye, direction, tol, label=gid[b], bmask=bmask[T[b]])
     back, front = np.concatenate([back[same], b[pb]]), np.concatenate([front[same], b[pf]])
     labels, levels = condensation_order(len(T), back, front)
     flat = np.concatenate(levels)

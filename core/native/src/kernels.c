@@ -21,7 +21,7 @@
 #define TC_API __attribute__((visibility("default")))
 #endif
 
-#define TC_ABI 5
+#define TC_ABI 6
 #define TC_ENOMEM (-1)
 #define TC_EINPUT (-2)
 
@@ -545,4 +545,253 @@ TC_API int64_t tc_near_pairs(int64_t g, const double *q, const double *r, const 
         }
     }
     return k;
+}
+
+/* ---------------------------------------------------------------- group pairs
+ * The relation among the boundary tets of the cyclic groups of one view in one pass
+ * (tet_pairs.pair_relation is the numpy reference): candidates come from a uniform grid
+ * over the tets' projected bounding boxes (screen space), each pair once, and only pairs
+ * that can follow each other along a ray with imaginary cells between them: the ray leaves
+ * the front tet through one of its boundary faces that faces away from the viewer and
+ * enters the back tet through one that faces the viewer. Tets that do not project (a
+ * vertex at or behind the plane through the eye) or whose box covers much of the grid are
+ * "wide": paired with every other tet. */
+static void tc_facing(const double *A, uint8_t bmask, int persp, const double *v, int *away, int *toward) {
+    *away = *toward = 0;
+    for (int l = 0; l < 4; l++) {
+        if (!(bmask >> l & 1)) continue;
+        const int *f = tc_face[l];
+        double u[3], w[3], n[3], o[3];
+        tc_sub(A + 3 * f[1], A + 3 * f[0], u);
+        tc_sub(A + 3 * f[2], A + 3 * f[0], w);
+        tc_cross(u, w, n);
+        tc_sub(A + 3 * l, A + 3 * f[0], o);
+        double inward = tc_dot(n, o), s;
+        if (persp) {
+            double e[3];
+            tc_sub(v, A + 3 * f[0], e);
+            s = tc_dot(n, e);
+        } else {
+            s = -tc_dot(n, v);
+        }
+        if (inward > 0) s = -s; /* an inverted tet: its faces' vertex order points in */
+        if (s > 0) *toward = 1;
+        if (s < 0) *away = 1;
+    }
+}
+
+static int tc_cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static inline int32_t tc_cell(double x, double x0, double inv, int32_t G) {
+    double c = floor((x - x0) * inv);
+    if (!(c >= 0)) return 0;
+    if (c >= G) return G - 1;
+    return (int32_t)c;
+}
+
+/* pair (i < j): write (i, j, code) when it counts; returns 1 when written or counted */
+static inline int tc_pair_edge(const double *X, const uint8_t *fl, int64_t i, int64_t j, int persp,
+                               const double *v, double tol, int64_t *k, int64_t cap,
+                               int64_t *oi, int64_t *oj, int8_t *oc) {
+    const double *A = X + 12 * i, *B = X + 12 * j;
+    if (!tc_share_rays(A, B, persp, v, tol)) return 0;
+    int f = tc_front_of(A, B, persp, v, tol), code;
+    if (f == 0) code = 2;
+    else if (f > 0) { if (!((fl[j] & 1) && (fl[i] & 2))) return 0; code = 1; } /* j in front */
+    else { if (!((fl[i] & 1) && (fl[j] & 2))) return 0; code = -1; }
+    if (*k < cap) { oi[*k] = i; oj[*k] = j; oc[*k] = (int8_t)code; }
+    (*k)++;
+    return 1;
+}
+
+static inline int tc_useful(const uint8_t *fl, int64_t i, int64_t j) {
+    return ((fl[i] & 1) && (fl[j] & 2)) || ((fl[j] & 1) && (fl[i] & 2));
+}
+
+/* X (g, 4, 3) tets, label (g): only pairs of equal labels, bmask (g): bit l set when local
+ * face l (opposite vertex l) is a boundary face. Writes up to cap (i, j, code) rows, code
+ * as tc_tet_pairs; returns how many there are (call again with a larger cap when more). */
+TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
+                              int32_t persp, const double *view, double tol, int64_t cap,
+                              int64_t *oi, int64_t *oj, int8_t *oc) {
+    if (g < 0) return TC_EINPUT;
+    if (g < 2) return 0;
+    uint8_t *fl = (uint8_t *)calloc((size_t)g, 1);
+    double *box = (double *)malloc(sizeof(double) * 4 * (size_t)g);
+    double *ext = (double *)malloc(sizeof(double) * (size_t)g);
+    int64_t *wide = (int64_t *)malloc(sizeof(int64_t) * (size_t)g);
+    if (!fl || !box || !ext || !wide) { free(fl); free(box); free(ext); free(wide); return TC_ENOMEM; }
+    /* the image plane: axes u, w and, for a perspective view, the forward axis f */
+    double u[3], w[3], f[3] = {0, 0, 0};
+    if (persp) {
+        for (int64_t i = 0; i < g; i++) {
+            double c[3] = {0, 0, 0};
+            for (int q = 0; q < 4; q++)
+                for (int a = 0; a < 3; a++) c[a] += (X[12 * i + 3 * q + a] - view[a]) / 4;
+            double l = tc_norm(c);
+            if (l > 0) for (int a = 0; a < 3; a++) f[a] += c[a] / l;
+        }
+    } else {
+        for (int a = 0; a < 3; a++) f[a] = view[a];
+    }
+    double lf = tc_norm(f);
+    if (!(lf > 0)) { f[0] = 0; f[1] = 0; f[2] = 1; lf = 1; }
+    for (int a = 0; a < 3; a++) f[a] /= lf;
+    double t0[3] = {1, 0, 0};
+    if (fabs(f[0]) > 0.6) { t0[0] = 0; t0[1] = 1; }
+    tc_cross(f, t0, u);
+    double lu = tc_norm(u);
+    for (int a = 0; a < 3; a++) u[a] /= lu;
+    tc_cross(f, u, w);
+    int64_t n_wide = 0, n_box = 0;
+    for (int64_t i = 0; i < g; i++) {
+        int away, toward;
+        tc_facing(X + 12 * i, bmask[i], persp, view, &away, &toward);
+        fl[i] = (uint8_t)(away | toward << 1);
+        if (!fl[i]) continue; /* no boundary face a ray crosses: never a neighbour across imaginary cells */
+        double *b = box + 4 * i;
+        b[0] = b[2] = INFINITY; b[1] = b[3] = -INFINITY;
+        int proj = 1;
+        for (int q = 0; q < 4 && proj; q++) {
+            const double *p = X + 12 * i + 3 * q;
+            double r[3] = {p[0], p[1], p[2]}, x, y;
+            if (persp) {
+                tc_sub(p, view, r);
+                double d = tc_dot(r, f);
+                if (!(d > 1e-9 * tc_norm(r))) { proj = 0; break; }
+                x = tc_dot(r, u) / d; y = tc_dot(r, w) / d;
+            } else {
+                x = tc_dot(r, u); y = tc_dot(r, w);
+            }
+            if (x < b[0]) b[0] = x;
+            if (x > b[1]) b[1] = x;
+            if (y < b[2]) b[2] = y;
+            if (y > b[3]) b[3] = y;
+        }
+        if (!proj || !isfinite(b[0] + b[1] + b[2] + b[3])) { fl[i] |= 4; wide[n_wide++] = i; continue; }
+        fl[i] |= 8; /* its box is the projection's */
+        ext[n_box++] = fmax(b[1] - b[0], b[3] - b[2]);
+    }
+    /* the grid: cells about the median box size, at most about 4 cells per tet */
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (int64_t i = 0; i < g; i++) {
+        if (!fl[i] || (fl[i] & 4)) continue;
+        const double *b = box + 4 * i;
+        if (b[0] < lo[0]) lo[0] = b[0];
+        if (b[1] > hi[0]) hi[0] = b[1];
+        if (b[2] < lo[1]) lo[1] = b[2];
+        if (b[3] > hi[1]) hi[1] = b[3];
+    }
+    int32_t *cnt = NULL, *ent = NULL;
+    int32_t *cov = NULL;
+    double *cone = NULL;
+    int64_t k = 0, G = 1, Gx = 1, Gy = 1;
+    double x0 = 0, y0 = 0, inv = 1;
+    if (n_box > 0) {
+        qsort(ext, (size_t)n_box, sizeof(double), tc_cmp_double);
+        double span = fmax(hi[0] - lo[0], hi[1] - lo[1]);
+        double eps = 1e-9 * (span > 0 ? span : 1.0) + 1e-300;
+        double cs = fmax(ext[n_box / 2], span / 4096);
+        if (!(cs > 0)) cs = 1.0;
+        for (;;) {
+            Gx = (int64_t)((hi[0] - lo[0]) / cs) + 1;
+            Gy = (int64_t)((hi[1] - lo[1]) / cs) + 1;
+            if (Gx * Gy <= 4 * n_box + 64) break;
+            cs *= 1.5;
+        }
+        G = Gx * Gy;
+        x0 = lo[0] - eps; y0 = lo[1] - eps; inv = 1.0 / cs;
+        cnt = (int32_t *)calloc((size_t)G + 1, sizeof(int32_t));
+        cov = (int32_t *)malloc(sizeof(int32_t) * 4 * (size_t)g);
+        if (!cnt || !cov) goto oom;
+        int64_t limit = G / 8 > 64 ? G / 8 : 64, total = 0;
+        for (int64_t i = 0; i < g; i++) {
+            if (!fl[i] || (fl[i] & 4)) continue;
+            double *b = box + 4 * i;
+            b[0] -= eps; b[1] += eps; b[2] -= eps; b[3] += eps; /* inflated: touching boxes overlap */
+            int32_t *c = cov + 4 * i;
+            c[0] = tc_cell(b[0], x0, inv, (int32_t)Gx); c[1] = tc_cell(b[1], x0, inv, (int32_t)Gx);
+            c[2] = tc_cell(b[2], y0, inv, (int32_t)Gy); c[3] = tc_cell(b[3], y0, inv, (int32_t)Gy);
+            int64_t area = (int64_t)(c[1] - c[0] + 1) * (c[3] - c[2] + 1);
+            if (area > limit) { fl[i] |= 4; wide[n_wide++] = i; continue; }
+            total += area;
+            for (int32_t cy = c[2]; cy <= c[3]; cy++)
+                for (int32_t cx = c[0]; cx <= c[1]; cx++) cnt[(int64_t)cy * Gx + cx + 1]++;
+        }
+        for (int64_t c = 0; c < G; c++) cnt[c + 1] += cnt[c];
+        ent = (int32_t *)malloc(sizeof(int32_t) * (size_t)(total > 0 ? total : 1));
+        if (!ent) goto oom;
+        for (int64_t i = 0; i < g; i++) { /* ascending i per cell */
+            if (!fl[i] || (fl[i] & 4)) continue;
+            const int32_t *c = cov + 4 * i;
+            for (int32_t cy = c[2]; cy <= c[3]; cy++)
+                for (int32_t cx = c[0]; cx <= c[1]; cx++) ent[cnt[(int64_t)cy * Gx + cx]++] = (int32_t)i;
+        }
+        for (int64_t c = G; c > 0; c--) cnt[c] = cnt[c - 1]; /* back to starts */
+        cnt[0] = 0;
+        for (int64_t c = 0; c < G; c++) {
+            int32_t cx = (int32_t)(c % Gx), cy = (int32_t)(c / Gx);
+            for (int32_t a = cnt[c]; a < cnt[c + 1]; a++) {
+                int64_t i = ent[a];
+                const double *bi = box + 4 * i;
+                for (int32_t b = a + 1; b < cnt[c + 1]; b++) {
+                    int64_t j = ent[b];
+                    if (label[i] != label[j] || !tc_useful(fl, i, j)) continue;
+                    const double *bj = box + 4 * j;
+                    double mx = fmax(bi[0], bj[0]), my = fmax(bi[2], bj[2]);
+                    if (mx > fmin(bi[1], bj[1]) || my > fmin(bi[3], bj[3])) continue;
+                    /* each pair once: in the cell of the overlap's low corner */
+                    if (tc_cell(mx, x0, inv, (int32_t)Gx) != cx || tc_cell(my, y0, inv, (int32_t)Gy) != cy) continue;
+                    tc_pair_edge(X, fl, i, j, persp, view, tol, &k, cap, oi, oj, oc);
+                }
+            }
+        }
+    }
+    /* wide tets meet every other one whose box (both projected) or, in perspective, whose
+     * cone from the eye overlaps theirs (tet_pairs._bounds: pi for one next to the eye) */
+    if (n_wide && persp) {
+        cone = (double *)malloc(sizeof(double) * 4 * (size_t)g);
+        if (!cone) goto oom;
+        for (int64_t i = 0; i < g; i++) {
+            double c[3] = {0, 0, 0}, rad = 0, *q = cone + 4 * i;
+            for (int p = 0; p < 4; p++)
+                for (int a = 0; a < 3; a++) c[a] += X[12 * i + 3 * p + a] / 4;
+            for (int p = 0; p < 4; p++) {
+                double e[3];
+                tc_sub(X + 12 * i + 3 * p, c, e);
+                if (tc_norm(e) > rad) rad = tc_norm(e);
+            }
+            tc_sub(c, view, q);
+            double dist = tc_norm(q);
+            for (int a = 0; a < 3; a++) q[a] /= dist > 1e-300 ? dist : 1e-300;
+            q[3] = dist > rad * 1.0001 ? asin(fmin(rad / dist, 1.0)) : 3.141592653589793;
+        }
+    }
+    for (int64_t a = 0; a < n_wide; a++) {
+        int64_t wd = wide[a];
+        for (int64_t t = 0; t < g; t++) {
+            if (t == wd || !fl[t] || label[t] != label[wd]) continue;
+            if ((fl[t] & 4) && t < wd) continue; /* two wide tets: once */
+            if (!tc_useful(fl, wd, t)) continue;
+            if ((fl[t] & 8) && (fl[wd] & 8)) {
+                const double *bi = box + 4 * wd, *bj = box + 4 * t;
+                if (fmax(bi[0], bj[0]) > fmin(bi[1], bj[1]) || fmax(bi[2], bj[2]) > fmin(bi[3], bj[3])) continue;
+            } else if (cone) {
+                const double *qi = cone + 4 * wd, *qj = cone + 4 * t;
+                double d = tc_dot(qi, qj);
+                d = d < -1 ? -1 : (d > 1 ? 1 : d);
+                if (acos(d) > qi[3] + qj[3] + 1e-12) continue;
+            }
+            int64_t i = wd < t ? wd : t, j = wd < t ? t : wd;
+            tc_pair_edge(X, fl, i, j, persp, view, tol, &k, cap, oi, oj, oc);
+        }
+    }
+    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone);
+    return k;
+oom:
+    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone);
+    return TC_ENOMEM;
 }
