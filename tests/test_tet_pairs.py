@@ -93,7 +93,16 @@ def _order_as_one_group(mesh, rng, view):
     return seq, new, groups
 
 
-def test_one_group_of_an_acyclic_grid_gets_an_exact_order():
+@pytest.fixture(params=["native", "numpy"])
+def kernel(request, monkeypatch):
+    """Run the test on the compiled order_groups (tc_order_groups) and on the numpy reference."""
+    if request.param == "native" and native.kernel() != "native":
+        pytest.skip("the native library does not load here")
+    monkeypatch.setenv(native.ENV_KERNEL, request.param)
+    return request.param
+
+
+def test_one_group_of_an_acyclic_grid_gets_an_exact_order(kernel):
     # a concave, disconnected part of a Kuhn grid: a regular triangulation has an order from
     # every view, so every subset of its tets has one too (occlusion is pairwise)
     rng = np.random.default_rng(3)
@@ -105,7 +114,7 @@ def test_one_group_of_an_acyclic_grid_gets_an_exact_order():
         assert check_order(mesh, new, resolution=32, **view).violations == 0
 
 
-def test_pinwheel_cycle_stays_and_other_views_dissolve():
+def test_pinwheel_cycle_stays_and_other_views_dissolve(kernel):
     mesh = make_sample("pinwheel_bars")
     eye, target = pinwheel_view()
     rng = np.random.default_rng(4)
@@ -157,7 +166,7 @@ def test_native_sweep_pairs_equal_the_numpy_reference(perspective):
 def _boundary_tets(mesh, rng):
     """(X (b, 4, 3) jittered, bmask (b,), label (b,)) of a mesh's boundary tets, in two labels."""
     g = build_sort_graph(mesh)
-    pts, _, bmask = _pair_inputs(g, mesh)
+    pts, _, bmask, _ = _pair_inputs(g, mesh)
     b = np.flatnonzero(bmask)
     X = pts[mesh.tets[b]] + rng.normal(scale=0.03, size=(len(b), 4, 3))  # tets touch, overlap and separate
     return X, bmask[b], rng.integers(0, 2, len(b)).astype(np.int32)
@@ -179,13 +188,9 @@ def test_grid_relation_equals_the_numpy_sweep(view, monkeypatch):
     assert (label[ref[0]] == label[ref[1]]).all()
 
 
-@pytest.mark.parametrize("kernel", ["native", "numpy"])
-def test_eye_inside_a_hole_gets_an_exact_order(kernel, monkeypatch):
+def test_eye_inside_a_hole_gets_an_exact_order(kernel):
     # the eye in an empty voxel among the tets: tets all around it (wide ones, paired by
     # cones from the eye), still an order with no ray violation
-    if kernel == "native" and native.kernel() != "native":
-        pytest.skip("the native library does not load here")
-    monkeypatch.setenv(native.ENV_KERNEL, kernel)
     rng = np.random.default_rng(12)
     keep = rng.random((5, 5, 5)) < 0.5
     keep[2, 2, 2] = False
@@ -205,7 +210,7 @@ def test_facing_filter_keeps_only_pairs_across_imaginary_cells():
     # cube's top tets; the reverse pair of faces never follows along a ray
     mesh = make_cube_grid((1, 1, 3), keep=np.array([True, False, True]).reshape(1, 1, 3))
     g = build_sort_graph(mesh)
-    pts, _, bmask = _pair_inputs(g, mesh)
+    pts, _, bmask, _ = _pair_inputs(g, mesh)
     X = pts[mesh.tets]
     back, front = pair_relation(X, direction=np.array([0, 0, -1.0]), bmask=bmask)  # side faces: edge-on
     cz = X.mean(axis=1)[:, 2]

@@ -79,6 +79,9 @@ def _bind(lib):
     lib.tc_near_pairs.argtypes = [i64, _f64p, _f64p, i64p, _i32, i64, i64p, i64p]
     lib.tc_group_pairs.restype = i64
     lib.tc_group_pairs.argtypes = [i64, _f64p, _i32p, _u8p, _i32, _f64p, ctypes.c_double, i64, i64p, i64p, _i8p]
+    lib.tc_order_groups.restype = _i32
+    lib.tc_order_groups.argtypes = [_i32, _i32, _i32p, _i32p, _i8p, _i32p, _i32, i64p, _i32p, _f64p, _u8p, _i32,
+                                    _f64p, ctypes.c_double, _i32p, _i32p]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref]
@@ -286,6 +289,27 @@ def group_pairs(X: np.ndarray, label: np.ndarray, bmask: np.ndarray, eye=None, d
         if k <= cap:
             return oi[:k], oj[:k], oc[:k]
         cap = int(k)
+
+
+def order_groups(n: int, m: int, ptr: np.ndarray, he: np.ndarray, sgn: np.ndarray, seq: np.ndarray,
+                 spans: np.ndarray, tets: np.ndarray, pts: np.ndarray, bmask: np.ndarray, eye=None, direction=None,
+                 tol: float = 0.0, lib=None):
+    """tet_pairs.order_groups in one call. n nodes (tets 0..m-1), ptr/he the sort's
+    half-edges (sort_view's layout), sgn (e,) int8 the view's interface signs, seq (n,) the
+    order with each group contiguous, spans (g, 2) the groups' [start, end) in seq, tets
+    (m, 4) int32 into pts (p, 3) float64, bmask (m,) uint8 boundary local faces. Returns
+    (new seq (n,) int32, groups still cyclic: list of tet arrays)."""
+    seq = np.array(seq, dtype=np.int32)  # a copy: the kernel reorders it in place
+    spans = np.ascontiguousarray(spans, np.int64).reshape(-1, 2)
+    cyc = np.empty(max(m, 1), np.int32)
+    cptr = np.empty(max(m, 1) + 1, np.int32)
+    view = _f64(eye if eye is not None else direction)
+    k = (lib or library()).tc_order_groups(int(n), int(m), ptr, he.reshape(-1), sgn, seq, len(spans), spans.reshape(-1),
+                                            tets.reshape(-1), _f64(pts).reshape(-1), bmask, int(eye is not None), view,
+                                            float(tol), cyc, cptr)
+    if k < 0:
+        raise MemoryError("tc_order_groups: out of memory") if k == -1 else ValueError("tc_order_groups: bad input")
+    return seq, [cyc[cptr[i]:cptr[i + 1]].copy() for i in range(k)]
 
 
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from .. import native
 from ..graph import gather_ranges, strongly_connected_components
-from .sortgraph import TET_TET, SortGraph
+from .sortgraph import TET_TET, SortGraph, native_tables
 from ..camera import view_vector
 
 
@@ -352,23 +352,13 @@ def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, met
     return res
 
 
-def _native_tables(graph: SortGraph):
-    """(ptr (N+1,) int32, half-edges (2e, 2) int32) for core/native, cached on the graph."""
-    t = graph.__dict__.get("_native_tables")
-    if t is None:
-        ptr, iface, other, is_src = graph.csr
-        t = (np.ascontiguousarray(ptr, dtype=np.int32), native.half_edges(ptr, iface, other, is_src))
-        graph.__dict__["_native_tables"] = t
-    return t
-
-
 def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float, resolve) -> SortResult:
     """The same sort in one compiled call: orientation, in-degrees, a FIFO Kahn queue
     (a concatenation of the levels), and Tarjan's SCC on the cells left at a stall,
     its components emitted in topological order, each cyclic one contiguously."""
     kind, v = view_vector(eye, direction)
     h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
-    ptr, he = _native_tables(graph)
+    ptr, he = native_tables(graph)
     seq, spans, n_levels, _, sgn = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, h)
     return _resolved(graph, sgn, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
                      n_levels, kernel="native")

@@ -19,6 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import native
 from ..geometry.triangles import triangle_planes
 from ..mesh.tetmesh import FACE_VERTS, TetMesh
 
@@ -190,6 +191,16 @@ def build_sort_graph(mesh: TetMesh, conv=None, seams: bool = True, seam_tol: flo
         # the faces group_resolve orders cyclic groups by, built there on first use
         graph.__dict__["_face_geometry_source"] = (mesh, conv)
     return graph
+
+
+def native_tables(graph: SortGraph):
+    """(ptr (N+1,) int32, half-edges (2e, 2) int32) of core/native's sort, cached on the graph."""
+    t = graph.__dict__.get("_native_tables")
+    if t is None:
+        ptr, iface, other, is_src = graph.csr
+        t = (np.ascontiguousarray(ptr, dtype=np.int32), native.half_edges(ptr, iface, other, is_src))
+        graph.__dict__["_native_tables"] = t
+    return t
 
 
 def with_extra_interfaces(graph: SortGraph, src, dst, plane) -> SortGraph:

@@ -21,7 +21,7 @@ import numpy as np
 from .. import native
 from ..camera import view_vector
 from ..graph import condensation_order, expand_ranges, gather_ranges
-from .sortgraph import SortGraph
+from .sortgraph import SortGraph, native_tables
 
 MAX_GROUP = 1 << 20  # tets per group ordered here (candidate pairs come from a sweep, not all pairs)
 REL_TOL = 1e-9     # separations thinner than this (relative to the mesh) count as touching
@@ -254,15 +254,16 @@ def _inner_edges(graph: SortGraph, s: np.ndarray, t: np.ndarray, loc: np.ndarray
 
 
 def _pair_inputs(graph: SortGraph, src):
-    """(points float64, tolerance, boundary local faces (m,) uint8: bit l for local face l) of
-    the graph's mesh, kept on the graph: per view only the groups' tets are touched."""
+    """(points float64, tolerance, boundary local faces (m,) uint8: bit l for local face l,
+    tets (m, 4) int32) of the graph's mesh, kept on the graph: per view only the groups'
+    tets are touched."""
     c = graph.__dict__.get("_pair_inputs")
     if c is None:
-        pts = np.asarray(src.points, np.float64)
+        pts = np.ascontiguousarray(src.points, np.float64)
         bmask = np.zeros(graph.n_tets, np.uint8)
         np.bitwise_or.at(bmask, src.boundary_tet, (1 << src.boundary_local).astype(np.uint8))
         c = graph.__dict__["_pair_inputs"] = (pts, REL_TOL * (float(np.linalg.norm(np.ptp(pts, axis=0))) or 1.0),
-                                              bmask)
+                                              bmask, np.ascontiguousarray(src.tets, np.int32))
     return c
 
 
@@ -284,8 +285,18 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
         return seq, node_groups
     kind, v = view_vector(eye, direction)
     eye, direction = (v, None) if kind == "eye" else (None, v)
-    pts, tol, bmask = _pair_inputs(graph, src)
+    pts, tol, bmask, tets32 = _pair_inputs(graph, src)
     m = graph.n_tets
+    if native.kernel() == "native":  # the same steps in one compiled call
+        pos = np.empty(len(seq), np.int64)
+        pos[seq] = np.arange(len(seq))
+        lens = np.array([len(g) for g in node_groups])
+        first = pos[np.concatenate(node_groups)]
+        starts = np.minimum.reduceat(first, np.r_[0, np.cumsum(lens)[:-1]])
+        ptr, he = native_tables(graph)
+        sg = s if s.dtype == np.int8 else np.sign(s).astype(np.int8)
+        return native.order_groups(graph.n_nodes, m, ptr, he, np.ascontiguousarray(sg), seq,
+                                   np.stack([starts, starts + lens], axis=1), tets32, pts, bmask, eye, direction, tol)
     nodes = np.concatenate(node_groups).astype(np.int64)
     gi = np.repeat(np.arange(len(node_groups)), [len(g) for g in node_groups])
     tet = nodes < m

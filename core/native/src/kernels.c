@@ -36,9 +36,11 @@ typedef struct {
     const int32_t *ptr, *he;
     const int8_t *sgn;
     int32_t stride; /* 2 for (other, code) pairs, 1 for a plain target array */
+    const uint8_t *outb; /* optional: per half-edge, 1 when it is out (read instead of sgn) */
 } tc_graph;
 
 static inline int tc_is_out(const tc_graph *g, int32_t h) {
+    if (g->outb) return g->outb[h];
     if (!g->sgn) return 1;
     int32_t code = g->he[2 * h + 1];
     int8_t s = g->sgn[code >> 1];
@@ -105,7 +107,7 @@ TC_API int32_t tc_scc(int32_t n, const int32_t *ptr, const int32_t *adj, int32_t
     int32_t *index = buf, *low = buf + n, *stack = buf + 2 * n, *cn = buf + 3 * n, *ce = buf + 4 * n;
     int32_t *roots = buf + 5 * n;
     for (int32_t u = 0; u < n; u++) roots[u] = u;
-    tc_graph g = {ptr, adj, NULL, 1};
+    tc_graph g = {ptr, adj, NULL, 1, NULL};
     int32_t k = tc_tarjan(&g, n, roots, n, labels, index, low, stack, cn, ce);
     for (int32_t u = 0; u < n; u++) labels[u] = k - 1 - labels[u]; /* reverse: topological */
     if (level) {
@@ -190,21 +192,20 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
                 if (out[k] && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
         }
     }
-    free(out);
     int32_t left = n - tail;
-    if (left == 0) { *n_levels = levels; free(indeg); return 0; }
+    if (left == 0) { *n_levels = levels; free(indeg); free(out); return 0; }
     /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and every
      * successor of such a node is left too. Their strongly connected components, in
      * topological order, finish the order; each cyclic one is emitted contiguously. */
     int32_t *buf = (int32_t *)malloc(sizeof(int32_t) * (size_t)n * 6);
-    if (!buf) { free(indeg); return TC_ENOMEM; }
+    if (!buf) { free(indeg); free(out); return TC_ENOMEM; }
     int32_t *comp = buf, *index = buf + n, *low = buf + 2 * n, *stack = buf + 3 * n;
     int32_t *cn = buf + 4 * n, *ce = buf + 5 * n;
     int32_t *roots = indeg; /* reuse: the nodes left, in index order */
     int32_t n_roots = 0;
     for (int32_t u = 0; u < n; u++)
         if (indeg[u] > 0) roots[n_roots++] = u;
-    tc_graph g = {ptr, he, sgn, 2};
+    tc_graph g = {ptr, he, sgn, 2, out};
     int32_t k = tc_tarjan(&g, n, roots, n_roots, comp, index, low, stack, cn, ce);
     /* counting sort of the left nodes by reversed completion order (= topological) */
     int32_t *start = index, *clev = low; /* k <= n_roots entries each */
@@ -238,6 +239,7 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     *n_levels = levels + maxlev;
     free(buf);
     free(indeg);
+    free(out);
     return left;
 }
 
@@ -592,38 +594,112 @@ static inline int32_t tc_cell(double x, double x0, double inv, int32_t G) {
     return (int32_t)c;
 }
 
-/* pair (i < j): write (i, j, code) when it counts; returns 1 when written or counted */
-static inline int tc_pair_edge(const double *X, const uint8_t *fl, int64_t i, int64_t j, int persp,
-                               const double *v, double tol, int64_t *k, int64_t cap,
-                               int64_t *oi, int64_t *oj, int8_t *oc) {
+/* tc_share_rays with each tet's half done once: its points (relative to the eye in
+ * perspective), the six axes of its edges, their validity and the tet's own range on each.
+ * The same operations in the same order as tc_share_rays, so the same answers. */
+typedef struct { double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3]; uint8_t ok[6]; } tc_sat;
+
+static void tc_sat_init(tc_sat *S, const double *A, int persp, const double *v) {
+    if (persp) {
+        double ca[3] = {0, 0, 0};
+        for (int q = 0; q < 4; q++)
+            for (int c = 0; c < 3; c++) {
+                S->P[3 * q + c] = A[3 * q + c] - v[c];
+                ca[c] += S->P[3 * q + c] / 4;
+            }
+        double la = tc_norm(ca);
+        if (la < 1e-300) la = 1e-300;
+        for (int c = 0; c < 3; c++) S->cd[c] = ca[c] / la;
+    } else {
+        memcpy(S->P, A, sizeof(double) * 12);
+    }
+    for (int k = 0; k < 6; k++) {
+        double e[3];
+        tc_sub(S->P + 3 * tc_edge[k][1], S->P + 3 * tc_edge[k][0], e);
+        if (persp) tc_cross(S->P + 3 * tc_edge[k][0], e, S->n[k]);
+        else tc_cross(e, v, S->n[k]);
+        double ln = tc_norm(S->n[k]), sc = tc_absmax(e);
+        if (sc < 1e-300) sc = 1e-300;
+        double lim = 1e-12 * sc * (persp ? tc_norm(S->P + 3 * tc_edge[k][0]) + sc : 1.0);
+        S->ok[k] = ln > lim;
+        S->ln[k] = ln;
+        tc_range(S->n[k], S->P, 0.0, &S->lo[k], &S->hi[k]);
+    }
+}
+
+static int tc_share_rays_sat(const tc_sat *SA, const tc_sat *SB, int persp, double tol) {
+    if (persp) {
+        double w[3], fa, fb, x;
+        for (int c = 0; c < 3; c++) w[c] = SA->cd[c] + SB->cd[c];
+        tc_range(w, SA->P, 0.0, &fa, &x);
+        tc_range(w, SB->P, 0.0, &fb, &x);
+        if (!(fa > 0 && fb > 0)) return 1; /* too close to project: a superset */
+    }
+    for (int t = 0; t < 2; t++) {
+        const tc_sat *S = t ? SB : SA, *O = t ? SA : SB;
+        for (int k = 0; k < 6; k++) {
+            if (!S->ok[k]) continue;
+            double olo, ohi, tt = tol * S->ln[k];
+            tc_range(S->n[k], O->P, 0.0, &olo, &ohi);
+            double alo = t ? olo : S->lo[k], ahi = t ? ohi : S->hi[k];
+            double blo = t ? S->lo[k] : olo, bhi = t ? S->hi[k] : ohi;
+            int apart = persp ? ((ahi <= tt && blo >= -tt) || (bhi <= tt && alo >= -tt))
+                              : (ahi <= blo + tt || bhi <= alo + tt);
+            if (apart) return 0;
+        }
+    }
+    return 1;
+}
+
+/* a growing list of (i, j, code) rows */
+typedef struct { int64_t *i, *j; int8_t *c; int64_t n, cap; int fail; } tc_rows;
+
+static void tc_rows_push(tc_rows *o, int64_t i, int64_t j, int8_t c) {
+    if (o->n == o->cap) {
+        int64_t cap = o->cap ? 2 * o->cap : 1024;
+        int64_t *ni = (int64_t *)realloc(o->i, sizeof(int64_t) * (size_t)cap);
+        if (ni) o->i = ni;
+        int64_t *nj = (int64_t *)realloc(o->j, sizeof(int64_t) * (size_t)cap);
+        if (nj) o->j = nj;
+        int8_t *nc = (int8_t *)realloc(o->c, (size_t)cap);
+        if (nc) o->c = nc;
+        if (!ni || !nj || !nc) { o->fail = 1; return; }
+        o->cap = cap;
+    }
+    o->i[o->n] = i; o->j[o->n] = j; o->c[o->n] = c; o->n++;
+}
+
+static void tc_rows_free(tc_rows *o) { free(o->i); free(o->j); free(o->c); }
+
+/* pair (i < j): append (i, j, code) when it counts */
+static inline void tc_pair_edge(const double *X, const tc_sat *sat, const uint8_t *fl, int64_t i, int64_t j,
+                                int persp, const double *v, double tol, tc_rows *o) {
     const double *A = X + 12 * i, *B = X + 12 * j;
-    if (!tc_share_rays(A, B, persp, v, tol)) return 0;
+    if (!tc_share_rays_sat(sat + i, sat + j, persp, tol)) return;
     int f = tc_front_of(A, B, persp, v, tol), code;
     if (f == 0) code = 2;
-    else if (f > 0) { if (!((fl[j] & 1) && (fl[i] & 2))) return 0; code = 1; } /* j in front */
-    else { if (!((fl[i] & 1) && (fl[j] & 2))) return 0; code = -1; }
-    if (*k < cap) { oi[*k] = i; oj[*k] = j; oc[*k] = (int8_t)code; }
-    (*k)++;
-    return 1;
+    else if (f > 0) { if (!((fl[j] & 1) && (fl[i] & 2))) return; code = 1; } /* j in front */
+    else { if (!((fl[i] & 1) && (fl[j] & 2))) return; code = -1; }
+    tc_rows_push(o, i, j, (int8_t)code);
 }
 
 static inline int tc_useful(const uint8_t *fl, int64_t i, int64_t j) {
     return ((fl[i] & 1) && (fl[j] & 2)) || ((fl[j] & 1) && (fl[i] & 2));
 }
 
-/* X (g, 4, 3) tets, label (g): only pairs of equal labels, bmask (g): bit l set when local
- * face l (opposite vertex l) is a boundary face. Writes up to cap (i, j, code) rows, code
- * as tc_tet_pairs; returns how many there are (call again with a larger cap when more). */
-TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
-                              int32_t persp, const double *view, double tol, int64_t cap,
-                              int64_t *oi, int64_t *oj, int8_t *oc) {
-    if (g < 0) return TC_EINPUT;
+/* The rows of tc_group_pairs, appended to o; returns their number or TC_ENOMEM. */
+static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
+                             int32_t persp, const double *view, double tol, tc_rows *o) {
     if (g < 2) return 0;
     uint8_t *fl = (uint8_t *)calloc((size_t)g, 1);
     double *box = (double *)malloc(sizeof(double) * 4 * (size_t)g);
     double *ext = (double *)malloc(sizeof(double) * (size_t)g);
     int64_t *wide = (int64_t *)malloc(sizeof(int64_t) * (size_t)g);
-    if (!fl || !box || !ext || !wide) { free(fl); free(box); free(ext); free(wide); return TC_ENOMEM; }
+    tc_sat *sat = (tc_sat *)malloc(sizeof(tc_sat) * (size_t)g);
+    if (!fl || !box || !ext || !wide || !sat) {
+        free(fl); free(box); free(ext); free(wide); free(sat);
+        return TC_ENOMEM;
+    }
     /* the image plane: axes u, w and, for a perspective view, the forward axis f */
     double u[3], w[3], f[3] = {0, 0, 0};
     if (persp) {
@@ -652,6 +728,7 @@ TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, 
         tc_facing(X + 12 * i, bmask[i], persp, view, &away, &toward);
         fl[i] = (uint8_t)(away | toward << 1);
         if (!fl[i]) continue; /* no boundary face a ray crosses: never a neighbour across imaginary cells */
+        tc_sat_init(sat + i, X + 12 * i, persp, view);
         double *b = box + 4 * i;
         b[0] = b[2] = INFINITY; b[1] = b[3] = -INFINITY;
         int proj = 1;
@@ -688,7 +765,7 @@ TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, 
     int32_t *cnt = NULL, *ent = NULL;
     int32_t *cov = NULL;
     double *cone = NULL;
-    int64_t k = 0, G = 1, Gx = 1, Gy = 1;
+    int64_t G = 1, Gx = 1, Gy = 1;
     double x0 = 0, y0 = 0, inv = 1;
     if (n_box > 0) {
         qsort(ext, (size_t)n_box, sizeof(double), tc_cmp_double);
@@ -745,7 +822,7 @@ TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, 
                     if (mx > fmin(bi[1], bj[1]) || my > fmin(bi[3], bj[3])) continue;
                     /* each pair once: in the cell of the overlap's low corner */
                     if (tc_cell(mx, x0, inv, (int32_t)Gx) != cx || tc_cell(my, y0, inv, (int32_t)Gy) != cy) continue;
-                    tc_pair_edge(X, fl, i, j, persp, view, tol, &k, cap, oi, oj, oc);
+                    tc_pair_edge(X, sat, fl, i, j, persp, view, tol, o);
                 }
             }
         }
@@ -786,12 +863,198 @@ TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, 
                 if (acos(d) > qi[3] + qj[3] + 1e-12) continue;
             }
             int64_t i = wd < t ? wd : t, j = wd < t ? t : wd;
-            tc_pair_edge(X, fl, i, j, persp, view, tol, &k, cap, oi, oj, oc);
+            tc_pair_edge(X, sat, fl, i, j, persp, view, tol, o);
         }
     }
-    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone);
-    return k;
+    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
+    return o->fail ? TC_ENOMEM : o->n;
 oom:
-    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone);
+    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
     return TC_ENOMEM;
+}
+
+/* X (g, 4, 3) tets, label (g): only pairs of equal labels, bmask (g): bit l set when local
+ * face l (opposite vertex l) is a boundary face. Writes up to cap (i, j, code) rows, code
+ * as tc_tet_pairs; returns how many there are (call again with a larger cap when more). */
+TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
+                              int32_t persp, const double *view, double tol, int64_t cap,
+                              int64_t *oi, int64_t *oj, int8_t *oc) {
+    if (g < 0) return TC_EINPUT;
+    tc_rows o = {0};
+    int64_t k = tc_group_rows(g, X, label, bmask, persp, view, tol, &o);
+    if (k > 0) {
+        int64_t w = k < cap ? k : cap;
+        memcpy(oi, o.i, sizeof(int64_t) * (size_t)w);
+        memcpy(oj, o.j, sizeof(int64_t) * (size_t)w);
+        memcpy(oc, o.c, (size_t)w);
+    }
+    tc_rows_free(&o);
+    return k;
+}
+
+/* ---------------------------------------------------------------- order groups
+ * tet_pairs.order_groups in one call: the tets of every cyclic group of a view's sort are
+ * ordered by the group's tet-tet interfaces (oriented by sgn) plus the relation of its
+ * boundary tets (tc_group_rows), the components of that graph in topological order (each
+ * group's tets take the group's tet positions in seq); inside a component that still
+ * cycles, far to near (depth: distance from the eye, or along the direction).
+ *   n nodes (tets are 0..m-1), ptr/he the sort's half-edges, sgn (e) the view's signs,
+ *   seq (n) the order (updated in place), spans (ng, 2) the groups' [start, end) in seq,
+ *   tets (m, 4) int32 into pts (p, 3), bmask (m) boundary local faces.
+ * Outputs: cyc (<= m) the tets of the groups that still cycle, one after the other, and
+ * cyc_ptr (<= m + 1) their starts, cyc_ptr[0] = 0; returns their number. */
+static int tc_cmp_depth_desc(const void *a, const void *b) {
+    double x = ((const double *)a)[0], y = ((const double *)b)[0];
+    return (x < y) - (x > y);
+}
+
+TC_API int32_t tc_order_groups(int32_t n, int32_t m, const int32_t *ptr, const int32_t *he, const int8_t *sgn,
+                               int32_t *seq, int32_t ng, const int64_t *spans, const int32_t *tets,
+                               const double *pts, const uint8_t *bmask, int32_t persp, const double *view,
+                               double tol, int32_t *cyc, int32_t *cyc_ptr) {
+    if (n < 0 || m < 0 || m > n || ng < 0) return TC_EINPUT;
+    cyc_ptr[0] = 0;
+    int64_t nt = 0;
+    for (int32_t j = 0; j < ng; j++) {
+        if (spans[2 * j] < 0 || spans[2 * j + 1] > n || spans[2 * j] > spans[2 * j + 1]) return TC_EINPUT;
+        for (int64_t p = spans[2 * j]; p < spans[2 * j + 1]; p++) nt += seq[p] < m;
+    }
+    if (nt < 2) return 0;
+    int32_t *loc = (int32_t *)malloc(sizeof(int32_t) * (size_t)n);
+    int32_t *T = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt), *gid = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt);
+    int32_t *pos = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt);
+    int32_t *bl = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt), *blab = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt);
+    uint8_t *bm = (uint8_t *)malloc((size_t)nt);
+    double *X = (double *)malloc(sizeof(double) * 12 * (size_t)nt);
+    int32_t *eb = NULL, *ef = NULL, *cptr = NULL, *adj = NULL, *buf = NULL, *roots = NULL, *by = NULL;
+    double *dk = NULL;
+    tc_rows rows = {0};
+    int32_t result = 0, n_cyc = 0;
+    if (!loc || !T || !gid || !pos || !bl || !blab || !bm || !X) { result = TC_ENOMEM; goto done; }
+    for (int32_t u = 0; u < n; u++) loc[u] = -1;
+    /* the groups' tets (groups of one tet stay as they are) and their positions in seq */
+    int64_t t = 0;
+    for (int32_t j = 0; j < ng; j++) {
+        int64_t first = t;
+        for (int64_t p = spans[2 * j]; p < spans[2 * j + 1]; p++)
+            if (seq[p] < m) { T[t] = seq[p]; gid[t] = j; pos[t] = (int32_t)p; t++; }
+        if (t - first < 2) t = first;
+    }
+    nt = t;
+    if (nt < 2) goto done;
+    for (int64_t a = 0; a < nt; a++) loc[T[a]] = (int32_t)a;
+    /* edges: the interfaces joining two tets of one group, then the boundary tets' pairs */
+    int64_t ne = 0, cap_e = 0;
+    for (int64_t a = 0; a < nt; a++)
+        for (int32_t h = ptr[T[a]]; h < ptr[T[a] + 1]; h++) cap_e += (he[2 * h] < m && loc[he[2 * h]] >= 0);
+    int64_t nb = 0;
+    for (int64_t a = 0; a < nt; a++) {
+        uint8_t b = bmask[T[a]];
+        if (!b) continue;
+        bl[nb] = (int32_t)a; blab[nb] = gid[a]; bm[nb] = b;
+        const int32_t *tv = tets + 4 * (size_t)T[a];
+        for (int q = 0; q < 4; q++)
+            for (int c = 0; c < 3; c++) X[12 * nb + 3 * q + c] = pts[3 * (size_t)tv[q] + c];
+        nb++;
+    }
+    if (tc_group_rows(nb, X, blab, bm, persp, view, tol, &rows) < 0) { result = TC_ENOMEM; goto done; }
+    for (int64_t r = 0; r < rows.n; r++) cap_e += rows.c[r] == 2 ? 2 : 1;
+    eb = (int32_t *)malloc(sizeof(int32_t) * (size_t)(cap_e + 1));
+    ef = (int32_t *)malloc(sizeof(int32_t) * (size_t)(cap_e + 1));
+    if (!eb || !ef) { result = TC_ENOMEM; goto done; }
+    for (int64_t a = 0; a < nt; a++) {
+        int32_t u = T[a];
+        for (int32_t h = ptr[u]; h < ptr[u + 1]; h++) {
+            int32_t v = he[2 * h], code = he[2 * h + 1];
+            if (v >= m || loc[v] < 0 || gid[loc[v]] != gid[a] || (code & 1)) continue; /* once: from the src */
+            int8_t s = sgn[code >> 1];
+            if (s > 0) { eb[ne] = (int32_t)a; ef[ne] = loc[v]; ne++; }
+            else if (s < 0) { eb[ne] = loc[v]; ef[ne] = (int32_t)a; ne++; }
+        }
+    }
+    for (int64_t r = 0; r < rows.n; r++) {
+        int32_t i = bl[rows.i[r]], j = bl[rows.j[r]];
+        if (rows.c[r] == 1 || rows.c[r] == 2) { eb[ne] = i; ef[ne] = j; ne++; }
+        if (rows.c[r] == -1 || rows.c[r] == 2) { eb[ne] = j; ef[ne] = i; ne++; }
+    }
+    /* most groups' relation is acyclic: a Kahn queue orders it; Tarjan only when it stalls */
+    cptr = (int32_t *)calloc((size_t)nt + 1, sizeof(int32_t));
+    adj = (int32_t *)malloc(sizeof(int32_t) * (size_t)(ne + 1));
+    buf = (int32_t *)malloc(sizeof(int32_t) * 6 * (size_t)nt);
+    if (!cptr || !adj || !buf) { result = TC_ENOMEM; goto done; }
+    for (int64_t e = 0; e < ne; e++) cptr[eb[e] + 1]++;
+    for (int64_t a = 0; a < nt; a++) cptr[a + 1] += cptr[a];
+    for (int64_t e = 0; e < ne; e++) adj[cptr[eb[e]]++] = ef[e];
+    for (int64_t a = nt; a > 0; a--) cptr[a] = cptr[a - 1];
+    cptr[0] = 0;
+    int32_t *comp = buf, *index = buf + nt, *low = buf + 2 * nt, *stack = buf + 3 * nt, *cn = buf + 4 * nt;
+    int32_t *ce = buf + 5 * nt;
+    roots = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt);
+    by = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt);
+    if (!roots || !by) { result = TC_ENOMEM; goto done; }
+    {
+        int32_t *indeg = comp;
+        memset(indeg, 0, sizeof(int32_t) * (size_t)nt);
+        for (int64_t e = 0; e < ne; e++) indeg[adj[e]]++;
+        int64_t head = 0, tail = 0;
+        for (int64_t a = 0; a < nt; a++)
+            if (!indeg[a]) by[tail++] = (int32_t)a;
+        while (head < tail) {
+            int32_t u = by[head++];
+            for (int32_t h = cptr[u]; h < cptr[u + 1]; h++)
+                if (--indeg[adj[h]] == 0) by[tail++] = adj[h];
+        }
+        if (tail == nt) goto write_back; /* acyclic: the queue is the order */
+    }
+    for (int64_t a = 0; a < nt; a++) roots[a] = (int32_t)a;
+    tc_graph gr = {cptr, adj, NULL, 1, NULL};
+    int32_t k = tc_tarjan(&gr, (int32_t)nt, roots, (int32_t)nt, comp, index, low, stack, cn, ce);
+    /* tets by topological rank (counting sort), each group's in its own positions */
+    int32_t *start = index, *size = low;
+    memset(start, 0, sizeof(int32_t) * (size_t)(k + 1));
+    for (int64_t a = 0; a < nt; a++) start[k - comp[a]]++;
+    for (int32_t c = 0, s = 0; c <= k; c++) { int32_t x = start[c]; start[c] = s; s += x; }
+    dk = (double *)malloc(sizeof(double) * 2 * (size_t)nt);
+    if (!dk) { result = TC_ENOMEM; goto done; }
+    for (int64_t a = 0; a < nt; a++) by[start[k - 1 - comp[a] + 1]++] = (int32_t)a;
+    /* start[c + 1] is the end of topological component c */
+    for (int32_t c = 0, lo = 0; c < k; c++) {
+        int32_t hi = start[c + 1];
+        size[c] = hi - lo;
+        if (hi - lo > 1) { /* still cycles: far to near */
+            for (int32_t q = lo; q < hi; q++) {
+                const int32_t *tv = tets + 4 * (size_t)T[by[q]];
+                double ctr[3] = {0, 0, 0}, d;
+                for (int v = 0; v < 4; v++)
+                    for (int a = 0; a < 3; a++) ctr[a] += pts[3 * (size_t)tv[v] + a] / 4;
+                if (persp) { double e[3]; tc_sub(ctr, view, e); d = tc_norm(e); }
+                else d = tc_dot(ctr, view);
+                dk[2 * (q - lo)] = d;
+                dk[2 * (q - lo) + 1] = (double)by[q];
+            }
+            qsort(dk, (size_t)(hi - lo), 2 * sizeof(double), tc_cmp_depth_desc);
+            for (int32_t q = lo; q < hi; q++) by[q] = (int32_t)dk[2 * (q - lo) + 1];
+            for (int32_t q = lo; q < hi; q++) cyc[cyc_ptr[n_cyc] + q - lo] = T[by[q]];
+            cyc_ptr[n_cyc + 1] = cyc_ptr[n_cyc] + hi - lo;
+            n_cyc++;
+        }
+        lo = hi;
+    }
+    /* each group's tet positions (ascending in pos, group after group) in the new order */
+write_back:
+    free(roots);
+    int32_t *gstart = roots = (int32_t *)calloc((size_t)ng + 1, sizeof(int32_t)); /* per group: its next position */
+    if (!gstart) { result = TC_ENOMEM; goto done; }
+    for (int64_t a = 0; a < nt; a++) gstart[gid[a] + 1]++;
+    for (int32_t j = 0; j < ng; j++) gstart[j + 1] += gstart[j];
+    for (int64_t q = 0; q < nt; q++) {
+        int32_t a = by[q];
+        seq[pos[gstart[gid[a]]++]] = T[a];
+    }
+    result = n_cyc;
+done:
+    free(loc); free(T); free(gid); free(pos); free(bl); free(blab); free(bm); free(X);
+    free(eb); free(ef); free(cptr); free(adj); free(buf); free(roots); free(by); free(dk);
+    tc_rows_free(&rows);
+    return result;
 }
