@@ -84,7 +84,7 @@ def _bind(lib):
                                     _f64p, ctypes.c_double, _i32p, _i32p]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
-                                 _i32p, _i32p, _i32ref, _i32ref]
+                                 _i32p, _i32p, _i32ref, _i32ref, _i32, ctypes.c_void_p]
 
 
 def _load() -> dict:
@@ -165,14 +165,15 @@ def scc(n: int, ptr: np.ndarray, adj: np.ndarray, lib=None):
 
 
 def sort_view(n: int, ptr: np.ndarray, he: np.ndarray, src: np.ndarray, dst: np.ndarray,
-              plane: np.ndarray, h: np.ndarray, lib=None):
+              plane: np.ndarray, h: np.ndarray, lib=None, n_tets: int | None = None):
     """Orientation + in-degrees + Kahn + SCC of a stall, in one call.
 
     ptr (n+1,) int32, he (2e, 2) int32 (other, iface*2 + is_dst), src/dst (e,) int32,
     plane (e, 4) float64, h (4,) the viewer's homogeneous point. Returns (seq (n,) int32
     all nodes back to front, spans (g, 2) [start, end) of the cyclic groups in seq,
     levels, stalled: number of nodes left when the plain Kahn sort stalled, sgn (e,) int8
-    the sign of every interface's plane at h, the orientation the sort used)."""
+    the sign of every interface's plane at h, the orientation the sort used); with
+    ``n_tets``, a sixth item: the tets (nodes below n_tets) of seq as int64, in its order."""
     lib = lib or library()
     e = len(src)
     seq = np.empty(n, dtype=np.int32)
@@ -180,12 +181,15 @@ def sort_view(n: int, ptr: np.ndarray, he: np.ndarray, src: np.ndarray, dst: np.
     sgn = np.empty(max(e, 1), dtype=np.int8)
     ng, nl = ctypes.c_int32(0), ctypes.c_int32(0)
     dummy_i = np.zeros(1, np.int32)
+    order = None if n_tets is None else np.empty(max(int(n_tets), 1), np.int64)
     left = lib.tc_sort_view(int(n), int(e), ptr, he.reshape(-1) if e else dummy_i, src if e else dummy_i,
                             dst if e else dummy_i, plane.reshape(-1) if e else np.zeros(4), _f64(h), sgn,
-                            seq, gp, ctypes.byref(ng), ctypes.byref(nl))
+                            seq, gp, ctypes.byref(ng), ctypes.byref(nl), int(n_tets or 0),
+                            None if order is None else order.ctypes.data)
     if left < 0:
         raise MemoryError("tc_sort_view: out of memory") if left == -1 else ValueError("tc_sort_view: bad input")
-    return seq, gp[:2 * ng.value].reshape(-1, 2).astype(np.int64), nl.value, left, sgn[:e]
+    out = (seq, gp[:2 * ng.value].reshape(-1, 2).astype(np.int64), nl.value, left, sgn[:e])
+    return out if order is None else out + (order[:n_tets],)
 
 
 def _f64(a):

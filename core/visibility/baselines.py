@@ -45,7 +45,7 @@ def centroid_order(mesh: TetMesh, eye=None, direction=None) -> SortResult:
     different size or shape overlap)."""
     t0 = time.perf_counter()
     order = np.argsort(centroid_depth(mesh, eye, direction))[::-1].astype(np.int64)
-    return SortResult(order, mesh.cell_ids[order], sort_seconds=time.perf_counter() - t0, method="centroid")
+    return SortResult(order, mesh.cell_ids, sort_seconds=time.perf_counter() - t0, method="centroid")
 
 
 def _nc_graph(graph_or_mesh) -> tuple[SortGraph, TetMesh | None]:

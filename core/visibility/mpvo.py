@@ -31,12 +31,13 @@ _ROW4 = np.dtype((np.void, 16))  # four int32 as one item: 1-D gathers are much 
 
 @dataclass
 class SortResult:
-    """order: internal tet indices, back to front; tet_ids: mesh.cell_ids[order];
-    groups: tet index arrays of this view's cyclic components; group_spans (g, 2):
-    [start, end) of each group inside ``order`` (its tets are contiguous there)."""
+    """order: internal tet indices, back to front; tet_ids: mesh.cell_ids[order] (made on
+    first use from cell_ids, the mesh's; None: the internal indices); groups: tet index
+    arrays of this view's cyclic components; group_spans (g, 2): [start, end) of each group
+    inside ``order`` (its tets are contiguous there)."""
 
     order: np.ndarray
-    tet_ids: np.ndarray
+    cell_ids: np.ndarray | None = None
     groups: list = field(default_factory=list)
     group_spans: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
     sort_seconds: float = 0.0
@@ -47,6 +48,15 @@ class SortResult:
     # cyclic groups handed to ray-window resolution (group_resolve.py): their order depends
     # on the eye's exact position, not only on the interface signs (reuse.py needs 0)
     resolved_groups: int = 0
+
+    @property
+    def tet_ids(self) -> np.ndarray:
+        """mesh.cell_ids[order]: the tets' ids in the source file, back to front."""
+        ids = self.__dict__.get("_tet_ids")
+        if ids is None:
+            ids = self.order.copy() if self.cell_ids is None else self.cell_ids[self.order]
+            self.__dict__["_tet_ids"] = ids
+        return ids
 
 
 class SortKernel:
@@ -287,9 +297,12 @@ def toposort(graph: SortGraph, s: np.ndarray):
     return levels, stall, members, t
 
 
-def finish_order(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float, method: str, levels: int) -> SortResult:
+def finish_order(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float, method: str, levels: int,
+                 order: np.ndarray | None = None) -> SortResult:
+    """The SortResult of node order ``seq``; ``order`` (optional): its tets, when known."""
     m = graph.n_tets
-    order = seq[seq < m].astype(np.int64)
+    if order is None:
+        order = seq[seq < m].astype(np.int64)
     groups, spans = [], []
     if node_groups:
         pos = np.empty(m, dtype=np.int64)
@@ -306,8 +319,7 @@ def finish_order(graph: SortGraph, mesh, seq: np.ndarray, node_groups, t0: float
         by = sorted(range(len(spans)), key=spans.__getitem__)  # spans ascending, as renderers walk them
         groups, spans = [groups[i] for i in by], [spans[i] for i in by]
     seconds = time.perf_counter() - t0
-    ids = mesh.cell_ids[order] if mesh is not None else order.copy()
-    return SortResult(order, ids, groups, np.array(spans, dtype=np.int64).reshape(-1, 2), seconds,
+    return SortResult(order, None if mesh is None else mesh.cell_ids, groups, np.array(spans, dtype=np.int64).reshape(-1, 2), seconds,
                       method, levels, graph.n_imaginary)
 
 
@@ -329,7 +341,8 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
     return _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, len(levels))
 
 
-def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy"):
+def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy",
+              order=None):
     """The finished order, with the tets of every cyclic group ordered by their exact
     relation (tet_pairs.py; "windows": after the ray windows of group_resolve.py), unless
     ``resolve`` is False. s (e,): the interface signs the sort used (numpy's orientation, or
@@ -346,7 +359,7 @@ def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, met
 
             seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
         seq, node_groups = order_groups(graph, s, seq, node_groups, eye, direction)
-    res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels)
+    res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels, order=order)
     res.kernel = kernel
     res.resolved_groups = resolved
     return res
@@ -359,9 +372,10 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     kind, v = view_vector(eye, direction)
     h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
     ptr, he = native_tables(graph)
-    seq, spans, n_levels, _, sgn = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, h)
+    seq, spans, n_levels, _, sgn, order = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane,
+                                                           h, n_tets=graph.n_tets)
     return _resolved(graph, sgn, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
-                     n_levels, kernel="native")
+                     n_levels, kernel="native", order=None if len(spans) else order)
 
 
 def oriented_edges(graph: SortGraph, eye=None, direction=None):

@@ -130,6 +130,14 @@ TC_API int32_t tc_scc(int32_t n, const int32_t *ptr, const int32_t *adj, int32_t
     return k;
 }
 
+/* order (n_tets, optional): the tets of seq (nodes below n_tets), in seq's order */
+static void tc_tets_of(const int32_t *seq, int32_t n, int32_t n_tets, int64_t *order) {
+    if (!order) return;
+    int64_t k = 0;
+    for (int32_t i = 0; i < n; i++)
+        if (seq[i] < n_tets) order[k++] = seq[i];
+}
+
 /* ---------------------------------------------------------------- per-view sort
  * h (4): (eye, 1) for a perspective view, (-direction, 0) for an orthographic one, so
  * plane . h > 0 means the viewer is on the dst side: src is behind dst.
@@ -137,12 +145,13 @@ TC_API int32_t tc_scc(int32_t n, const int32_t *ptr, const int32_t *adj, int32_t
  * seq[group_ptr[2j+1]-1] is cyclic group j (a component of more than one node, emitted
  * contiguously); *n_groups; *n_levels (Kahn levels, cycles contracted). sgn (m) int8
  * scratch receives the orientation of each interface. Returns the number of nodes left
- * on cycles when the plain Kahn sort stalled (0: acyclic view). */
+ * on cycles when the plain Kahn sort stalled (0: acyclic view). order (n_tets, optional)
+ * receives the tets (nodes below n_tets) of seq in its order. */
 TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int32_t *he,
                             const int32_t *src, const int32_t *dst, const double *plane,
                             const double *h, int8_t *sgn, int32_t *seq, int32_t *group_ptr,
-                            int32_t *n_groups, int32_t *n_levels) {
-    if (n < 0 || m < 0) return TC_EINPUT;
+                            int32_t *n_groups, int32_t *n_levels, int32_t n_tets, int64_t *order) {
+    if (n < 0 || m < 0 || n_tets < 0 || n_tets > n) return TC_EINPUT;
     *n_groups = 0; *n_levels = 0;
     if (n == 0) return 0;
     (void)src; (void)dst; /* the half-edges carry the same adjacency */
@@ -193,7 +202,12 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
         }
     }
     int32_t left = n - tail;
-    if (left == 0) { *n_levels = levels; free(indeg); free(out); return 0; }
+    if (left == 0) {
+        *n_levels = levels;
+        free(indeg); free(out);
+        tc_tets_of(seq, n, n_tets, order);
+        return 0;
+    }
     /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and every
      * successor of such a node is left too. Their strongly connected components, in
      * topological order, finish the order; each cyclic one is emitted contiguously. */
@@ -240,6 +254,7 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     free(buf);
     free(indeg);
     free(out);
+    tc_tets_of(seq, n, n_tets, order);
     return left;
 }
 
