@@ -47,10 +47,14 @@ static inline int tc_is_out(const tc_graph *g, int32_t h) {
     return (code & 1) ? (s < 0) : (s > 0);
 }
 
-/* comp (n) receives component ids (-1 for nodes not visited); returns the count. */
+/* comp (n) receives component ids (-1 for nodes not visited); returns the count. With
+ * hmax (n) and height (n) scratch/outputs (both or neither), height[c] is the number of
+ * components on the longest path of the condensation that starts at component c: every
+ * successor component is complete before c is, so the heights come with the search. */
 static int32_t tc_tarjan(const tc_graph *g, int32_t n, const int32_t *roots, int32_t n_roots,
                          int32_t *comp, int32_t *index, int32_t *low,
-                         int32_t *stack, int32_t *call_node, int32_t *call_edge) {
+                         int32_t *stack, int32_t *call_node, int32_t *call_edge,
+                         int32_t *hmax, int32_t *height) {
     int32_t next_index = 0, sp = 0, n_comp = 0;
     for (int32_t u = 0; u < n; u++) { index[u] = -1; comp[u] = -1; }
     for (int32_t r = 0; r < n_roots; r++) {
@@ -59,6 +63,7 @@ static int32_t tc_tarjan(const tc_graph *g, int32_t n, const int32_t *roots, int
         int32_t depth = 0;
         call_node[0] = root; call_edge[0] = g->ptr[root];
         index[root] = low[root] = next_index++;
+        if (hmax) hmax[root] = 0;
         stack[sp++] = root;
         while (depth >= 0) {
             int32_t u = call_node[depth];
@@ -72,22 +77,29 @@ static int32_t tc_tarjan(const tc_graph *g, int32_t n, const int32_t *roots, int
                     depth++;
                     call_node[depth] = v; call_edge[depth] = g->ptr[v];
                     index[v] = low[v] = next_index++;
+                    if (hmax) hmax[v] = 0;
                     stack[sp++] = v;
                     descended = 1;
                     break;
                 }
-                if (comp[v] < 0 && index[v] < low[u]) low[u] = index[v]; /* v on the stack */
+                if (comp[v] < 0) { if (index[v] < low[u]) low[u] = index[v]; } /* v on the stack */
+                else if (hmax && height[comp[v]] > hmax[u]) hmax[u] = height[comp[v]];
             }
             if (descended) continue;
             if (low[u] == index[u]) { /* u roots a component: pop it */
                 int32_t w;
                 do { w = stack[--sp]; comp[w] = n_comp; } while (w != u);
+                if (hmax) height[n_comp] = hmax[u] + 1;
                 n_comp++;
             }
             depth--;
             if (depth >= 0) {
                 int32_t p = call_node[depth];
                 if (low[u] < low[p]) low[p] = low[u];
+                if (hmax) { /* a finished child: its component's height, or its members' so far */
+                    int32_t hu = comp[u] >= 0 ? height[comp[u]] : hmax[u];
+                    if (hu > hmax[p]) hmax[p] = hu;
+                }
             }
         }
     }
@@ -108,7 +120,7 @@ TC_API int32_t tc_scc(int32_t n, const int32_t *ptr, const int32_t *adj, int32_t
     int32_t *roots = buf + 5 * n;
     for (int32_t u = 0; u < n; u++) roots[u] = u;
     tc_graph g = {ptr, adj, NULL, 1, NULL};
-    int32_t k = tc_tarjan(&g, n, roots, n, labels, index, low, stack, cn, ce);
+    int32_t k = tc_tarjan(&g, n, roots, n, labels, index, low, stack, cn, ce, NULL, NULL);
     for (int32_t u = 0; u < n; u++) labels[u] = k - 1 - labels[u]; /* reverse: topological */
     if (level) {
         /* nodes by component (counting sort), then longest paths in label order */
@@ -211,42 +223,33 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and every
      * successor of such a node is left too. Their strongly connected components, in
      * topological order, finish the order; each cyclic one is emitted contiguously. */
-    int32_t *buf = (int32_t *)malloc(sizeof(int32_t) * (size_t)n * 6);
+    int32_t *buf = (int32_t *)malloc(sizeof(int32_t) * (size_t)n * 8);
     if (!buf) { free(indeg); free(out); return TC_ENOMEM; }
     int32_t *comp = buf, *index = buf + n, *low = buf + 2 * n, *stack = buf + 3 * n;
-    int32_t *cn = buf + 4 * n, *ce = buf + 5 * n;
+    int32_t *cn = buf + 4 * n, *ce = buf + 5 * n, *hmax = buf + 6 * n, *height = buf + 7 * n;
     int32_t *roots = indeg; /* reuse: the nodes left, in index order */
     int32_t n_roots = 0;
     for (int32_t u = 0; u < n; u++)
         if (indeg[u] > 0) roots[n_roots++] = u;
     tc_graph g = {ptr, he, sgn, 2, out};
-    int32_t k = tc_tarjan(&g, n, roots, n_roots, comp, index, low, stack, cn, ce);
+    int32_t k = tc_tarjan(&g, n, roots, n_roots, comp, index, low, stack, cn, ce, hmax, height);
     /* counting sort of the left nodes by reversed completion order (= topological) */
-    int32_t *start = index, *clev = low; /* k <= n_roots entries each */
+    int32_t *start = index; /* k + 1 <= n entries */
     memset(start, 0, sizeof(int32_t) * (size_t)(k + 1));
     for (int32_t r = 0; r < n_roots; r++) start[k - comp[roots[r]]]++;
     for (int32_t c = 0, s = 0; c <= k; c++) { int32_t t = start[c]; start[c] = s; s += t; }
     /* start[c+1] is now the offset of topological component c; fill seq after tail */
-    int32_t ng = 0;
+    int32_t ng = 0, maxlev = 0;
     for (int32_t r = 0; r < n_roots; r++) {
         int32_t u = roots[r], c = k - 1 - comp[u];
         seq[tail + start[c + 1]++] = u;
     }
-    /* start[c+1] is the end of component c; its size is end - previous end */
-    int32_t maxlev = 0;
-    for (int32_t c = 0; c < k; c++) clev[c] = 0;
+    /* start[c+1] is the end of component c; the longest path of the condensation is the
+     * greatest height */
     for (int32_t c = 0, lo = 0; c < k; c++) {
         int32_t hi = start[c + 1];
         if (hi - lo > 1) { group_ptr[2 * ng] = tail + lo; group_ptr[2 * ng + 1] = tail + hi; ng++; }
-        for (int32_t i = lo; i < hi; i++) { /* longest paths over the condensation */
-            int32_t u = seq[tail + i];
-            for (int32_t q = ptr[u]; q < ptr[u + 1]; q++) {
-                if (!tc_is_out(&g, q)) continue;
-                int32_t cv = k - 1 - comp[he[2 * q]];
-                if (cv != c && clev[cv] < clev[c] + 1) clev[cv] = clev[c] + 1;
-            }
-        }
-        if (clev[c] + 1 > maxlev) maxlev = clev[c] + 1;
+        if (height[k - 1 - c] > maxlev) maxlev = height[k - 1 - c];
         lo = hi;
     }
     *n_groups = ng;
@@ -1023,7 +1026,7 @@ TC_API int32_t tc_order_groups(int32_t n, int32_t m, const int32_t *ptr, const i
     }
     for (int64_t a = 0; a < nt; a++) roots[a] = (int32_t)a;
     tc_graph gr = {cptr, adj, NULL, 1, NULL};
-    int32_t k = tc_tarjan(&gr, (int32_t)nt, roots, (int32_t)nt, comp, index, low, stack, cn, ce);
+    int32_t k = tc_tarjan(&gr, (int32_t)nt, roots, (int32_t)nt, comp, index, low, stack, cn, ce, NULL, NULL);
     /* tets by topological rank (counting sort), each group's in its own positions */
     int32_t *start = index, *size = low;
     memset(start, 0, sizeof(int32_t) * (size_t)(k + 1));
