@@ -342,7 +342,7 @@ def mpvo_order(graph: SortGraph, eye=None, direction=None, mesh=None, method: st
 
 
 def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, method, n_levels, kernel="numpy",
-              order=None):
+              order=None, spans=None):
     """The finished order, with the tets of every cyclic group ordered by their exact
     relation (tet_pairs.py; "windows": after the ray windows of group_resolve.py), unless
     ``resolve`` is False. s (e,): the interface signs the sort used (numpy's orientation, or
@@ -358,7 +358,8 @@ def _resolved(graph, s, seq, node_groups, eye, direction, resolve, mesh, t0, met
             from .group_resolve import resolve_groups
 
             seq, node_groups = resolve_groups(graph, s, seq, node_groups, eye=eye, direction=direction)
-        seq, node_groups = order_groups(graph, s, seq, node_groups, eye, direction)
+            spans = None
+        seq, node_groups = order_groups(graph, s, seq, node_groups, eye, direction, spans=spans)
     res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels, order=order)
     res.kernel = kernel
     res.resolved_groups = resolved
@@ -375,7 +376,7 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     seq, spans, n_levels, _, sgn, order = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane,
                                                            h, n_tets=graph.n_tets)
     return _resolved(graph, sgn, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
-                     n_levels, kernel="native", order=None if len(spans) else order)
+                     n_levels, kernel="native", order=None if len(spans) else order, spans=spans)
 
 
 def oriented_edges(graph: SortGraph, eye=None, direction=None):

@@ -268,7 +268,7 @@ def _pair_inputs(graph: SortGraph, src):
 
 
 def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: list, eye=None, direction=None,
-                 max_group: int = MAX_GROUP):
+                 max_group: int = MAX_GROUP, spans=None):
     """Reorder the tets of each cyclic group of the sort exactly; only what really cycles
     stays a group.
 
@@ -279,7 +279,8 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
     larger ones stay as they are). All groups of a view are done together (edges never
     join two groups). seq (n,): all nodes back to front, each group contiguous. Returns
     (seq, groups): the new order and the groups that still cycle (tet arrays, contiguous
-    among the tets of seq)."""
+    among the tets of seq). spans (g, 2), optional: each group's [start, end) in seq, when
+    the sort knows them (the native one)."""
     src = graph.__dict__.get("_tet_source")
     if not node_groups or src is None:
         return seq, node_groups
@@ -288,15 +289,16 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
     pts, tol, bmask, tets32 = _pair_inputs(graph, src)
     m = graph.n_tets
     if native.kernel() == "native":  # the same steps in one compiled call
-        pos = np.empty(len(seq), np.int64)
-        pos[seq] = np.arange(len(seq))
-        lens = np.array([len(g) for g in node_groups])
-        first = pos[np.concatenate(node_groups)]
-        starts = np.minimum.reduceat(first, np.r_[0, np.cumsum(lens)[:-1]])
+        if spans is None:
+            pos = np.empty(len(seq), np.int64)
+            pos[seq] = np.arange(len(seq))
+            lens = np.array([len(g) for g in node_groups])
+            starts = np.minimum.reduceat(pos[np.concatenate(node_groups)], np.r_[0, np.cumsum(lens)[:-1]])
+            spans = np.stack([starts, starts + lens], axis=1)
         ptr, he = native_tables(graph)
         sg = s if s.dtype == np.int8 else np.sign(s).astype(np.int8)
-        return native.order_groups(graph.n_nodes, m, ptr, he, np.ascontiguousarray(sg), seq,
-                                   np.stack([starts, starts + lens], axis=1), tets32, pts, bmask, eye, direction, tol)
+        return native.order_groups(graph.n_nodes, m, ptr, he, np.ascontiguousarray(sg), seq, spans, tets32, pts,
+                                   bmask, eye, direction, tol)
     nodes = np.concatenate(node_groups).astype(np.int64)
     gi = np.repeat(np.arange(len(node_groups)), [len(g) for g in node_groups])
     tet = nodes < m
