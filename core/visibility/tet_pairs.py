@@ -184,10 +184,11 @@ def pair_codes(X: np.ndarray, i: np.ndarray, j: np.ndarray, eye=None, direction=
     return out
 
 
-def facing(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None):
+def facing(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None, faces: bool = False):
     """(away, toward) (g,) bool per tet X (g, 4, 3): whether one of its boundary faces (bit l
     of bmask (g,) set: local face l, opposite vertex l) faces away from the viewer (a ray
-    leaves the tet through it) or towards the viewer (a ray enters through it)."""
+    leaves the tet through it) or towards the viewer (a ray enters through it). With
+    ``faces``: (g, 4) bool, per local face."""
     F = X[:, _FACES]                                              # (g, 4, 3, 3)
     n = np.cross(F[:, :, 1] - F[:, :, 0], F[:, :, 2] - F[:, :, 0])
     inward = np.einsum("gli,gli->gl", n, X - F[:, :, 0]) > 0      # an inverted tet
@@ -197,7 +198,59 @@ def facing(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None):
         s = np.einsum("gli,gli->gl", n, np.asarray(eye, float) - F[:, :, 0])
     s = np.where(inward, -s, s)
     isb = ((np.asarray(bmask, np.uint8)[:, None] >> np.arange(4, dtype=np.uint8)) & 1).astype(bool)
+    if faces:
+        return (s < 0) & isb, (s > 0) & isb
     return ((s < 0) & isb).any(axis=1), ((s > 0) & isb).any(axis=1)
+
+
+def face_boxes(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None):
+    """Projected boxes of each tet's away and toward boundary faces (the image plane of
+    native.group_pairs: perspective onto the plane across the mean direction from the eye).
+    Returns (proj (g,) bool: the tet projects, every vertex in front of the eye; away box,
+    toward box (g, 4): x lo, hi, y lo, hi, inflated by a 1e-9 of the boxes' span; empty
+    where the tet has no such face). A ray that leaves one tet through an away face and
+    enters another through a toward face lies in both boxes."""
+    X = np.asarray(X, float)
+    if direction is not None:
+        f, R = np.asarray(direction, float), X
+    else:
+        R = X - np.asarray(eye, float)
+        c = R.mean(axis=1)
+        ln = np.linalg.norm(c, axis=1)
+        f = (c[ln > 0] / ln[ln > 0, None]).sum(axis=0)
+    lf = np.linalg.norm(f)
+    f = f / lf if lf > 0 else np.array([0.0, 0.0, 1.0])
+    t0 = np.array([0.0, 1.0, 0.0]) if abs(f[0]) > 0.6 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(f, t0)
+    u /= np.linalg.norm(u)
+    w = np.cross(f, u)
+    if direction is not None:
+        P, proj = np.stack([R @ u, R @ w], axis=-1), np.ones(len(X), bool)
+    else:
+        d = R @ f
+        proj = (d > 1e-9 * np.linalg.norm(R, axis=2)).all(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            P = np.stack([(R @ u) / d, (R @ w) / d], axis=-1)
+    away, toward = facing(X, bmask, eye, direction, faces=True)
+    proj &= np.isfinite(P).all(axis=(1, 2))
+    use = proj & (away | toward).any(axis=1)
+    span = float(np.ptp(P[use].reshape(-1, 2), axis=0).max()) if use.any() else 1.0
+    eps = 1e-9 * (span if span > 0 else 1.0) + 1e-300
+    onface = np.zeros((4, 4), bool)  # onface[l, q]: vertex q lies on local face l
+    onface[np.arange(4)[:, None], _FACES] = True
+
+    def box(mask):  # (g, 4): vertices of the faces in mask (g, 4)
+        on = (mask[:, :, None] & onface[None]).any(axis=1)[:, :, None]  # (g, 4 vertices, 1)
+        lo = np.where(on, P, np.inf).min(axis=1) - eps
+        hi = np.where(on, P, -np.inf).max(axis=1) + eps
+        return np.stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]], axis=1)
+
+    return proj, box(away), box(toward)
+
+
+def _boxes_meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return ((np.maximum(a[:, 0], b[:, 0]) <= np.minimum(a[:, 1], b[:, 1]))
+            & (np.maximum(a[:, 2], b[:, 2]) <= np.minimum(a[:, 3], b[:, 3])))
 
 
 def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, label=None, bmask=None):
@@ -207,8 +260,9 @@ def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, lab
     labels (several groups at once). ``bmask`` (g,): the tets' boundary local faces; then
     only pairs that can follow each other along a ray with imaginary cells between them
     count: the ray leaves the front tet through a boundary face facing away from the viewer
-    and enters the back one through a face facing the viewer (native.group_pairs, the
-    same relation from a screen-space grid, when the kernels run)."""
+    and enters the back one through a face facing the viewer, so the projected boxes of
+    those faces meet (native.group_pairs, the same relation from a screen-space grid of
+    those boxes, when the kernels run)."""
     if bmask is not None and native.kernel() == "native":
         lab = np.zeros(len(X), np.int32) if label is None else label
         i, j, f = native.group_pairs(X, lab, bmask, eye, direction, tol)
@@ -221,6 +275,11 @@ def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, lab
             away, toward = facing(X, bmask, eye, direction)
             use = (away[i] & toward[j]) | (away[j] & toward[i])
             i, j = i[use], j[use]
+            proj, abox, tbox = face_boxes(X, bmask, eye, direction)  # a ray through both faces
+            meet = ((away[i] & toward[j] & _boxes_meet(abox[i], tbox[j]))
+                    | (away[j] & toward[i] & _boxes_meet(abox[j], tbox[i])))
+            keep = meet | ~(proj[i] & proj[j])
+            i, j = i[keep], j[keep]
         if native.kernel() == "native":
             f = native.tet_pairs(X, i, j, eye, direction, tol)
         else:

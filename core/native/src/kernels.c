@@ -577,7 +577,7 @@ TC_API int64_t tc_near_pairs(int64_t g, const double *q, const double *r, const 
  * vertex at or behind the plane through the eye) or whose box covers much of the grid are
  * "wide": paired with every other tet. */
 static void tc_facing(const double *A, uint8_t bmask, int persp, const double *v, int *away, int *toward) {
-    *away = *toward = 0;
+    *away = *toward = 0; /* bit l: local face l faces away / towards the viewer */
     for (int l = 0; l < 4; l++) {
         if (!(bmask >> l & 1)) continue;
         const int *f = tc_face[l];
@@ -595,8 +595,8 @@ static void tc_facing(const double *A, uint8_t bmask, int persp, const double *v
             s = -tc_dot(n, v);
         }
         if (inward > 0) s = -s; /* an inverted tet: its faces' vertex order points in */
-        if (s > 0) *toward = 1;
-        if (s < 0) *away = 1;
+        if (s > 0) *toward |= 1 << l;
+        if (s < 0) *away |= 1 << l;
     }
 }
 
@@ -705,19 +705,39 @@ static inline int tc_useful(const uint8_t *fl, int64_t i, int64_t j) {
     return ((fl[i] & 1) && (fl[j] & 2)) || ((fl[j] & 1) && (fl[i] & 2));
 }
 
-/* The rows of tc_group_pairs, appended to o; returns their number or TC_ENOMEM. */
+/* box b (4: x lo, hi, y lo, hi) of the projected vertices P (8) of the faces in mask */
+static void tc_face_box(const double *P, int mask, double *b) {
+    b[0] = b[2] = INFINITY; b[1] = b[3] = -INFINITY;
+    for (int l = 0; l < 4; l++) {
+        if (!(mask >> l & 1)) continue;
+        for (int q = 0; q < 3; q++) {
+            const double *p = P + 2 * tc_face[l][q];
+            if (p[0] < b[0]) b[0] = p[0];
+            if (p[0] > b[1]) b[1] = p[0];
+            if (p[1] < b[2]) b[2] = p[1];
+            if (p[1] > b[3]) b[3] = p[1];
+        }
+    }
+}
+
+static inline int tc_boxes_meet(const double *a, const double *b) {
+    return fmax(a[0], b[0]) <= fmin(a[1], b[1]) && fmax(a[2], b[2]) <= fmin(a[3], b[3]);
+}
+
+/* The rows of tc_group_pairs, appended to o; returns their number or TC_ENOMEM. A pair
+ * is a candidate when the box of one tet's away faces meets the box of the other's toward
+ * faces (projected; a ray through both faces is in both boxes). */
 static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
                              int32_t persp, const double *view, double tol, tc_rows *o) {
     if (g < 2) return 0;
     uint8_t *fl = (uint8_t *)calloc((size_t)g, 1);
-    double *box = (double *)malloc(sizeof(double) * 4 * (size_t)g);
+    double *box = (double *)malloc(sizeof(double) * 12 * (size_t)g); /* tet, away, toward boxes */
     double *ext = (double *)malloc(sizeof(double) * (size_t)g);
     int64_t *wide = (int64_t *)malloc(sizeof(int64_t) * (size_t)g);
     tc_sat *sat = (tc_sat *)malloc(sizeof(tc_sat) * (size_t)g);
-    if (!fl || !box || !ext || !wide || !sat) {
-        free(fl); free(box); free(ext); free(wide); free(sat);
-        return TC_ENOMEM;
-    }
+    int32_t *cnt = NULL, *ent = NULL, *cov = NULL;
+    double *cone = NULL;
+    if (!fl || !box || !ext || !wide || !sat) goto oom;
     /* the image plane: axes u, w and, for a perspective view, the forward axis f */
     double u[3], w[3], f[3] = {0, 0, 0};
     if (persp) {
@@ -744,45 +764,43 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
     for (int64_t i = 0; i < g; i++) {
         int away, toward;
         tc_facing(X + 12 * i, bmask[i], persp, view, &away, &toward);
-        fl[i] = (uint8_t)(away | toward << 1);
+        fl[i] = (uint8_t)((away != 0) | (toward != 0) << 1);
         if (!fl[i]) continue; /* no boundary face a ray crosses: never a neighbour across imaginary cells */
         tc_sat_init(sat + i, X + 12 * i, persp, view);
-        double *b = box + 4 * i;
-        b[0] = b[2] = INFINITY; b[1] = b[3] = -INFINITY;
+        double P[8];
         int proj = 1;
-        for (int q = 0; q < 4 && proj; q++) {
+        for (int q = 0; q < 4; q++) {
             const double *p = X + 12 * i + 3 * q;
-            double r[3] = {p[0], p[1], p[2]}, x, y;
+            double r[3] = {p[0], p[1], p[2]};
             if (persp) {
                 tc_sub(p, view, r);
                 double d = tc_dot(r, f);
                 if (!(d > 1e-9 * tc_norm(r))) { proj = 0; break; }
-                x = tc_dot(r, u) / d; y = tc_dot(r, w) / d;
+                P[2 * q] = tc_dot(r, u) / d; P[2 * q + 1] = tc_dot(r, w) / d;
             } else {
-                x = tc_dot(r, u); y = tc_dot(r, w);
+                P[2 * q] = tc_dot(r, u); P[2 * q + 1] = tc_dot(r, w);
             }
-            if (x < b[0]) b[0] = x;
-            if (x > b[1]) b[1] = x;
-            if (y < b[2]) b[2] = y;
-            if (y > b[3]) b[3] = y;
+        }
+        double *b = box + 12 * i;
+        if (proj) {
+            tc_face_box(P, 15, b);
+            tc_face_box(P, away, b + 4);
+            tc_face_box(P, toward, b + 8);
         }
         if (!proj || !isfinite(b[0] + b[1] + b[2] + b[3])) { fl[i] |= 4; wide[n_wide++] = i; continue; }
-        fl[i] |= 8; /* its box is the projection's */
+        fl[i] |= 8; /* its boxes are the projection's */
         ext[n_box++] = fmax(b[1] - b[0], b[3] - b[2]);
     }
     /* the grid: cells about the median box size, at most about 4 cells per tet */
     double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
     for (int64_t i = 0; i < g; i++) {
         if (!fl[i] || (fl[i] & 4)) continue;
-        const double *b = box + 4 * i;
+        const double *b = box + 12 * i;
         if (b[0] < lo[0]) lo[0] = b[0];
         if (b[1] > hi[0]) hi[0] = b[1];
         if (b[2] < lo[1]) lo[1] = b[2];
         if (b[3] > hi[1]) hi[1] = b[3];
     }
-    int32_t *cnt = NULL, *ent = NULL;
-    int32_t *cov = NULL;
-    double *cone = NULL;
     int64_t G = 1, Gx = 1, Gy = 1;
     double x0 = 0, y0 = 0, inv = 1;
     if (n_box > 0) {
@@ -799,54 +817,66 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
         }
         G = Gx * Gy;
         x0 = lo[0] - eps; y0 = lo[1] - eps; inv = 1.0 / cs;
-        cnt = (int32_t *)calloc((size_t)G + 1, sizeof(int32_t));
-        cov = (int32_t *)malloc(sizeof(int32_t) * 4 * (size_t)g);
+        /* two lists per cell: tets by their away box (cells 0..G-1), by their toward box (G..2G-1) */
+        cnt = (int32_t *)calloc(2 * (size_t)G + 1, sizeof(int32_t));
+        cov = (int32_t *)malloc(sizeof(int32_t) * 8 * (size_t)g);
         if (!cnt || !cov) goto oom;
         int64_t limit = G / 8 > 64 ? G / 8 : 64, total = 0;
         for (int64_t i = 0; i < g; i++) {
             if (!fl[i] || (fl[i] & 4)) continue;
-            double *b = box + 4 * i;
-            b[0] -= eps; b[1] += eps; b[2] -= eps; b[3] += eps; /* inflated: touching boxes overlap */
-            int32_t *c = cov + 4 * i;
-            c[0] = tc_cell(b[0], x0, inv, (int32_t)Gx); c[1] = tc_cell(b[1], x0, inv, (int32_t)Gx);
-            c[2] = tc_cell(b[2], y0, inv, (int32_t)Gy); c[3] = tc_cell(b[3], y0, inv, (int32_t)Gy);
-            int64_t area = (int64_t)(c[1] - c[0] + 1) * (c[3] - c[2] + 1);
-            if (area > limit) { fl[i] |= 4; wide[n_wide++] = i; continue; }
-            total += area;
-            for (int32_t cy = c[2]; cy <= c[3]; cy++)
-                for (int32_t cx = c[0]; cx <= c[1]; cx++) cnt[(int64_t)cy * Gx + cx + 1]++;
+            for (int k = 0; k < 12; k += 2) { box[12 * i + k] -= eps; box[12 * i + k + 1] += eps; } /* inflated */
+            const double *b = box + 12 * i;
+            int32_t c0 = tc_cell(b[0], x0, inv, (int32_t)Gx), c1 = tc_cell(b[1], x0, inv, (int32_t)Gx);
+            int32_t c2 = tc_cell(b[2], y0, inv, (int32_t)Gy), c3 = tc_cell(b[3], y0, inv, (int32_t)Gy);
+            if ((int64_t)(c1 - c0 + 1) * (c3 - c2 + 1) > limit) { fl[i] |= 4; wide[n_wide++] = i; continue; }
+            for (int side = 0; side < 2; side++) {
+                int32_t *c = cov + 8 * i + 4 * side;
+                const double *bb = b + 4 + 4 * side;
+                if (!(fl[i] >> side & 1)) { c[0] = 1; c[1] = 0; continue; } /* no such faces: no cells */
+                c[0] = tc_cell(bb[0], x0, inv, (int32_t)Gx); c[1] = tc_cell(bb[1], x0, inv, (int32_t)Gx);
+                c[2] = tc_cell(bb[2], y0, inv, (int32_t)Gy); c[3] = tc_cell(bb[3], y0, inv, (int32_t)Gy);
+                total += (int64_t)(c[1] - c[0] + 1) * (c[3] - c[2] + 1);
+                for (int32_t cy = c[2]; cy <= c[3]; cy++)
+                    for (int32_t cx = c[0]; cx <= c[1]; cx++) cnt[side * G + (int64_t)cy * Gx + cx + 1]++;
+            }
         }
-        for (int64_t c = 0; c < G; c++) cnt[c + 1] += cnt[c];
+        for (int64_t c = 0; c < 2 * G; c++) cnt[c + 1] += cnt[c];
         ent = (int32_t *)malloc(sizeof(int32_t) * (size_t)(total > 0 ? total : 1));
         if (!ent) goto oom;
-        for (int64_t i = 0; i < g; i++) { /* ascending i per cell */
+        for (int64_t i = 0; i < g; i++) {
             if (!fl[i] || (fl[i] & 4)) continue;
-            const int32_t *c = cov + 4 * i;
-            for (int32_t cy = c[2]; cy <= c[3]; cy++)
-                for (int32_t cx = c[0]; cx <= c[1]; cx++) ent[cnt[(int64_t)cy * Gx + cx]++] = (int32_t)i;
+            for (int side = 0; side < 2; side++) {
+                const int32_t *c = cov + 8 * i + 4 * side;
+                if (c[0] > c[1]) continue;
+                for (int32_t cy = c[2]; cy <= c[3]; cy++)
+                    for (int32_t cx = c[0]; cx <= c[1]; cx++) ent[cnt[side * G + (int64_t)cy * Gx + cx]++] = (int32_t)i;
+            }
         }
-        for (int64_t c = G; c > 0; c--) cnt[c] = cnt[c - 1]; /* back to starts */
+        for (int64_t c = 2 * G; c > 0; c--) cnt[c] = cnt[c - 1]; /* back to starts */
         cnt[0] = 0;
         for (int64_t c = 0; c < G; c++) {
             int32_t cx = (int32_t)(c % Gx), cy = (int32_t)(c / Gx);
             for (int32_t a = cnt[c]; a < cnt[c + 1]; a++) {
-                int64_t i = ent[a];
-                const double *bi = box + 4 * i;
-                for (int32_t b = a + 1; b < cnt[c + 1]; b++) {
-                    int64_t j = ent[b];
-                    if (label[i] != label[j] || !tc_useful(fl, i, j)) continue;
-                    const double *bj = box + 4 * j;
-                    double mx = fmax(bi[0], bj[0]), my = fmax(bi[2], bj[2]);
-                    if (mx > fmin(bi[1], bj[1]) || my > fmin(bi[3], bj[3])) continue;
-                    /* each pair once: in the cell of the overlap's low corner */
+                int64_t p = ent[a];
+                const double *ap = box + 12 * p + 4;
+                for (int32_t b = cnt[G + c]; b < cnt[G + c + 1]; b++) {
+                    int64_t q = ent[b];
+                    if (q == p || label[p] != label[q]) continue;
+                    const double *tq = box + 12 * q + 8;
+                    double mx = fmax(ap[0], tq[0]), my = fmax(ap[2], tq[2]);
+                    if (mx > fmin(ap[1], tq[1]) || my > fmin(ap[3], tq[3])) continue;
+                    /* each (away, toward) pair once: in the cell of the overlap's low corner */
                     if (tc_cell(mx, x0, inv, (int32_t)Gx) != cx || tc_cell(my, y0, inv, (int32_t)Gy) != cy) continue;
-                    tc_pair_edge(X, sat, fl, i, j, persp, view, tol, o);
+                    /* a pair that meets both ways is tested once, from its smaller away tet */
+                    if (q < p && (fl[q] & 1) && (fl[p] & 2) && tc_boxes_meet(box + 12 * q + 4, box + 12 * p + 8))
+                        continue;
+                    tc_pair_edge(X, sat, fl, p < q ? p : q, p < q ? q : p, persp, view, tol, o);
                 }
             }
         }
     }
-    /* wide tets meet every other one whose box (both projected) or, in perspective, whose
-     * cone from the eye overlaps theirs (tet_pairs._bounds: pi for one next to the eye) */
+    /* wide tets meet every other one whose face boxes (both projected) or, in perspective,
+     * whose cone from the eye overlaps theirs (tet_pairs._bounds: pi for one next to the eye) */
     if (n_wide && persp) {
         cone = (double *)malloc(sizeof(double) * 4 * (size_t)g);
         if (!cone) goto oom;
@@ -872,8 +902,10 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
             if ((fl[t] & 4) && t < wd) continue; /* two wide tets: once */
             if (!tc_useful(fl, wd, t)) continue;
             if ((fl[t] & 8) && (fl[wd] & 8)) {
-                const double *bi = box + 4 * wd, *bj = box + 4 * t;
-                if (fmax(bi[0], bj[0]) > fmin(bi[1], bj[1]) || fmax(bi[2], bj[2]) > fmin(bi[3], bj[3])) continue;
+                const double *bw = box + 12 * wd, *bt = box + 12 * t;
+                if (!((fl[wd] & 1) && (fl[t] & 2) && tc_boxes_meet(bw + 4, bt + 8)) &&
+                    !((fl[t] & 1) && (fl[wd] & 2) && tc_boxes_meet(bt + 4, bw + 8)))
+                    continue;
             } else if (cone) {
                 const double *qi = cone + 4 * wd, *qj = cone + 4 * t;
                 double d = tc_dot(qi, qj);
