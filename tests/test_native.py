@@ -116,6 +116,67 @@ def test_native_scc_matches_numpy_and_brute_force(seed, monkeypatch):
     assert out["numpy"][1] == out["native"][1]  # the same Kahn levels of the condensation
 
 
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+@pytest.mark.parametrize("seed", range(6))
+def test_sort_view_on_random_cyclic_graphs(seed):
+    # tc_sort_view against brute force: every node once, each strongly connected component
+    # of the oriented graph contiguous (the cyclic ones as groups), every edge between two
+    # components forward, and the level count = Kahn prefix + the longest path (in
+    # components) of the condensation of what was left
+    rng = np.random.default_rng(300 + seed)
+    n = int(rng.integers(5, 120))
+    e = int(rng.integers(n, 3 * n))
+    src = rng.integers(0, n, e).astype(np.int32)
+    dst = rng.integers(0, n, e).astype(np.int32)
+    keep = src != dst
+    src, dst = src[keep], dst[keep]
+    plane = np.zeros((len(src), 4))
+    plane[:, 3] = rng.choice([-1.0, 1.0, 1.0, 1.0, 0.0], len(src))  # h = (0, 0, 0, 1): the sign is d
+    owner = np.concatenate([src, dst])
+    by = np.argsort(owner, kind="stable")
+    ptr = np.zeros(n + 1, np.int32)
+    np.cumsum(np.bincount(owner, minlength=n), out=ptr[1:])
+    m = len(src)
+    he = native.half_edges(ptr, np.where(by < m, by, by - m), np.concatenate([dst, src])[by], by < m)
+    seq, spans, levels, left, sgn = native.sort_view(n, ptr, he, src, dst, plane, np.array([0, 0, 0, 1.0]))
+    assert sorted(seq.tolist()) == list(range(n))
+    b = np.where(sgn > 0, src, dst)[sgn != 0]
+    f = np.where(sgn > 0, dst, src)[sgn != 0]
+    same = brute_scc(n, b, f)
+    pos = np.empty(n, int)
+    pos[seq] = np.arange(n)
+    comp = same.argmax(axis=1)  # a representative per node
+    assert np.all((pos[b] < pos[f]) | (comp[b] == comp[f]))
+    for c in np.unique(comp):
+        p = np.sort(pos[comp == c])
+        assert p[-1] - p[0] == len(p) - 1  # contiguous
+    cyclic = sorted(tuple(sorted(seq[a:z].tolist())) for a, z in spans)
+    assert cyclic == sorted(tuple(np.flatnonzero(comp == c).tolist()) for c in np.unique(comp) if (comp == c).sum() > 1)
+    # levels: Kahn on the nodes with no predecessor chain into a cycle, then longest paths
+    indeg = np.bincount(f, minlength=n)
+    done, front, kahn = np.zeros(n, bool), list(np.flatnonzero(indeg == 0)), 0
+    while front:
+        kahn += 1
+        done[front] = True
+        nxt = []
+        for u in front:
+            for v in f[b == u]:
+                indeg[v] -= 1
+                if indeg[v] == 0:
+                    nxt.append(v)
+        front = nxt
+    assert left == n - done.sum()
+    rest = np.flatnonzero(~done)
+    if len(rest):
+        reps = np.unique(comp[rest])
+        height = {}
+        for c in sorted(reps, key=lambda c: -pos[comp == c].min()):  # sinks first: reverse order
+            succ = {comp[v] for u in np.flatnonzero(comp == c) for v in f[b == u] if comp[v] != c}
+            height[c] = 1 + max((height[x] for x in succ), default=0)
+        kahn += max(height.values())
+    assert levels == kahn
+
+
 @pytest.mark.parametrize("n", [200_000])
 def test_native_scc_on_a_long_cycle_and_a_long_chain(n, monkeypatch):
     # deep recursion in a recursive Tarjan: the iterative one must handle it (the numpy
