@@ -22,7 +22,8 @@ _cache: dict = {}
 def mesh_to_arrays(mesh: TetMesh) -> dict:
     out = {
         "points": mesh.points, "tets": mesh.tets.astype(np.int32 if mesh.n_points < 2**31 else np.int64),
-        "cell_ids": mesh.cell_ids, "meta": np.array([mesh.reoriented, mesh.dropped], dtype=np.int64),
+        "cell_ids": mesh.cell_ids, "cell_part": mesh.cell_part,
+        "meta": np.array([mesh.reoriented, mesh.dropped], dtype=np.int64),
         "source": np.array(mesh.source), "field_names": np.array(list(mesh.point_data), dtype=str),
     }
     for i, v in enumerate(mesh.point_data.values()):
@@ -38,6 +39,7 @@ def mesh_from_arrays(d: dict) -> TetMesh:
     fields = {n: d[f"field_{i}"] for i, n in enumerate(names)}
     cells = {str(n): d[f"cell_field_{i}"] for i, n in enumerate(d.get("cell_field_names", []))}
     return TetMesh(d["points"], d["tets"].astype(np.int64), fields, cells, cell_ids=d["cell_ids"],
+                   cell_part=d.get("cell_part"),  # absent in files saved before it was stored
                    reoriented=int(d["meta"][0]), dropped=int(d["meta"][1]), source=str(d["source"]))
 
 

@@ -125,6 +125,23 @@ def test_hexahedra_split_without_cracks(tmp_path):
     assert mesh.volume == pytest.approx(div, rel=1e-12)
 
 
+def test_split_cells_survive_the_blend_storage(tmp_path):
+    # the arrays a .blend keeps (operators/storage.py) hold each tet's file cell and its part
+    from tetra_convexify.core.mesh.blobs import pack_arrays, unpack_arrays
+    from tetra_convexify.operators.storage import mesh_from_arrays, mesh_to_arrays
+
+    pts, hexes = hex_grid(2, jitter=0.1, seed=2)
+    path = tmp_path / "hex.vtu"
+    meshio.write(str(path), meshio.Mesh(pts, [("hexahedron", hexes)]))
+    mesh = read_mesh(path)
+    assert mesh.cell_part.max() == 5  # six tets per hex
+    back = mesh_from_arrays(unpack_arrays(pack_arrays(mesh_to_arrays(mesh))))
+    assert np.array_equal(back.cell_ids, mesh.cell_ids) and np.array_equal(back.cell_part, mesh.cell_part)
+    old = mesh_to_arrays(mesh)
+    del old["cell_part"]  # a file saved before the parts were stored: parts read as 0
+    assert not mesh_from_arrays(old).cell_part.any()
+
+
 @pytest.mark.parametrize("ctype,verts,ntets", [
     ("wedge", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1]], 3),
     ("pyramid", [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 1]], 2),
