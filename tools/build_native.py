@@ -34,7 +34,13 @@ _DATE = (2020, 1, 1, 0, 0, 0)
 
 
 def _version() -> str:
-    return tomllib.loads((ROOT / "blender_manifest.toml").read_text())["version"]
+    """The extension's version plus the kernels' source stamp as a fourth number. Blender
+    keeps an installed wheel whose dist-info folder (name and version) it already has
+    (``wheel_manager.apply_action``), so an update with other kernels under the same version
+    would keep the old library, which then fails the loader's checks: every change to the
+    source or the flags must give a new version."""
+    base = tomllib.loads((ROOT / "blender_manifest.toml").read_text())["version"]
+    return f"{base}.{int(nb.source_stamp()[:8], 16)}"
 
 
 def _record_line(name: str, data: bytes) -> str:
