@@ -175,8 +175,13 @@ def condensation_order(n: int, src, dst):
 def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Component label (smallest member index) of n nodes joined by edges a[i]-b[i].
 
-    Min-label propagation with pointer jumping: a few vectorised sweeps, no loop per node.
+    Min-label propagation with pointer jumping: a few vectorised sweeps, no loop per node
+    (the numpy reference of native.components, a union-find).
     """
+    if native.kernel() == "native" and n > 0:
+        lab = native.components(n, a, b)
+        if lab is not None:
+            return lab
     lab = np.arange(n, dtype=np.int64)
     a = np.asarray(a, dtype=np.int64)
     b = np.asarray(b, dtype=np.int64)

@@ -177,6 +177,26 @@ def test_sort_view_on_random_cyclic_graphs(seed):
     assert levels == kahn
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_connected_components_native_equals_numpy_and_brute_force(seed, monkeypatch):
+    from tetra_convexify.core.graph import connected_components
+
+    rng = np.random.default_rng(400 + seed)
+    n = int(rng.integers(1, 200))
+    m = int(rng.integers(0, 2 * n))
+    a, b = rng.integers(0, n, m), rng.integers(0, n, m)
+    got = {}
+    for k in ("numpy", "native"):
+        if k == "native" and native.kernel() != "native":
+            continue
+        monkeypatch.setenv(native.ENV_KERNEL, k)
+        got[k] = connected_components(n, a, b)
+    reach = brute_scc(n, np.r_[a, b], np.r_[b, a])  # undirected: reachability both ways
+    want = reach.argmax(axis=1)  # the smallest node each one reaches
+    for k, lab in got.items():
+        assert np.array_equal(lab, want), k
+
+
 @pytest.mark.parametrize("n", [200_000])
 def test_native_scc_on_a_long_cycle_and_a_long_chain(n, monkeypatch):
     # deep recursion in a recursive Tarjan: the iterative one must handle it (the numpy

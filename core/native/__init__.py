@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 6  # must equal TC_ABI in kernels.c
+ABI = 7  # must equal TC_ABI in kernels.c
 
 
 class NativeUnavailable(RuntimeError):
@@ -82,6 +82,8 @@ def _bind(lib):
     lib.tc_order_groups.restype = _i32
     lib.tc_order_groups.argtypes = [_i32, _i32, _i32p, _i32p, _i8p, _i32p, _i32, i64p, _i32p, _f64p, _u8p, _i32,
                                     _f64p, ctypes.c_double, _i32p, _i32p]
+    lib.tc_components.restype = _i32
+    lib.tc_components.argtypes = [i64, i64, i64p, i64p, i64p]
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref, _i32, ctypes.c_void_p]
@@ -316,6 +318,17 @@ def order_groups(n: int, m: int, ptr: np.ndarray, he: np.ndarray, sgn: np.ndarra
     return seq, [cyc[cptr[i]:cptr[i + 1]].copy() for i in range(k)]
 
 
+def components(n: int, a: np.ndarray, b: np.ndarray, lib=None):
+    """graph.connected_components' labels (the smallest member index of each node's
+    component) for edges a[i] - b[i]; None when an index is out of range (the caller then
+    runs the reference, which raises)."""
+    a, b = np.ascontiguousarray(a, np.int64), np.ascontiguousarray(b, np.int64)
+    labels = np.empty(max(int(n), 1), np.int64)
+    if (lib or library()).tc_components(int(n), len(a), a, b, labels) < 0:
+        return None
+    return labels[:n]
+
+
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:
     """(2e, 2) int32 rows (other, iface*2 + is_dst) from a SortGraph's csr."""
     he = np.empty((len(iface), 2), dtype=np.int32)
@@ -385,6 +398,9 @@ def self_test(lib) -> None:
     gi, gj, gc = group_pairs(Y, np.array([0, 0, 1, 0]), np.array([15, 15, 15, 0], np.uint8),
                              direction=np.array([0, 0, -1.0]), lib=lib)
     assert (gi.tolist(), gj.tolist(), gc.tolist()) == ([0], [1], [1]), f"group_pairs self-test: {gi} {gj} {gc}"
+    # components: 0-2-4 and 1-3, 5 alone (labels are the smallest members)
+    cl = components(6, np.array([4, 3, 2]), np.array([2, 1, 0]), lib)
+    assert cl is not None and cl.tolist() == [0, 1, 0, 1, 0, 5], f"components self-test: {cl}"
     # near pairs: three points on a line 1 apart, radii 0.6: neighbours only
     pi, pj = near_pairs(np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]]), np.full(3, 0.6), np.array([3, 3, 3]), False, lib)
     assert pi.tolist() == [0, 1] and pj.tolist() == [1, 2], f"near_pairs self-test: {pi.tolist()} {pj.tolist()}"

@@ -21,7 +21,7 @@
 #define TC_API __attribute__((visibility("default")))
 #endif
 
-#define TC_ABI 6
+#define TC_ABI 7
 #define TC_ENOMEM (-1)
 #define TC_EINPUT (-2)
 
@@ -1107,4 +1107,26 @@ done:
     free(eb); free(ef); free(cptr); free(adj); free(buf); free(roots); free(by); free(dk);
     tc_rows_free(&rows);
     return result;
+}
+
+/* ---------------------------------------------------------------- connected components
+ * graph.connected_components: labels (n) the smallest member index of each node's
+ * component, for edges a[i] - b[i]. Union-find whose root is always the smaller index. */
+static inline int64_t tc_find(int64_t *p, int64_t x) {
+    while (p[x] != x) { p[x] = p[p[x]]; x = p[x]; } /* path halving */
+    return x;
+}
+
+TC_API int32_t tc_components(int64_t n, int64_t m, const int64_t *a, const int64_t *b, int64_t *labels) {
+    if (n < 0 || m < 0) return TC_EINPUT;
+    for (int64_t e = 0; e < m; e++)
+        if (a[e] < 0 || a[e] >= n || b[e] < 0 || b[e] >= n) return TC_EINPUT;
+    for (int64_t u = 0; u < n; u++) labels[u] = u;
+    for (int64_t e = 0; e < m; e++) {
+        int64_t x = tc_find(labels, a[e]), y = tc_find(labels, b[e]);
+        if (x < y) labels[y] = x;
+        else if (y < x) labels[x] = y;
+    }
+    for (int64_t u = 0; u < n; u++) labels[u] = labels[labels[u]]; /* parents are smaller: one pass */
+    return 0;
 }
