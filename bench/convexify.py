@@ -6,6 +6,7 @@ placement) with the checker's results; and time against boundary-face count.
 
     .venv/bin/python bench/convexify.py [--quick] [--meshes comb,fire_room] [--ks 1,5,10,20]
         [--check] [--sweep N] [--no-scaling] [--no-samples]
+    .venv/bin/python bench/convexify.py --kernels gears,fea_bracket_kiefer,comb   (native against numpy)
 """
 from __future__ import annotations
 
@@ -134,8 +135,35 @@ def scaling(sizes):
               flush=True)
 
 
+def kernels(names, k: int = 20):
+    """The same convexification on the compiled kernels and on the numpy path, one after the
+    other per mesh: cells, cuts and seconds of each, and numpy / native (the cells must agree:
+    the kernels round like numpy)."""
+    import os
+
+    from tetra_convexify.core import native
+
+    for name in names:
+        mesh = load_sample("gears", 2) if name == "gears" else load_real(name)
+        row = {"mesh": name, "tets": mesh.n_tets, "k": k}
+        for kern in ("native", "numpy"):
+            os.environ[native.ENV_KERNEL] = kern
+            try:
+                t = time.perf_counter()
+                conv = convexify(mesh, candidates=k, seed=0)
+                row[kern] = {"cells": conv.n_cells, "cuts": conv.cuts, "seconds": round(time.perf_counter() - t, 2)}
+            finally:
+                os.environ.pop(native.ENV_KERNEL, None)
+        row["same_cells"] = row["native"]["cells"] == row["numpy"]["cells"]
+        row["numpy_over_native"] = round(row["numpy"]["seconds"] / row["native"]["seconds"], 2)
+        print(json.dumps(row), flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--kernels", default=None, metavar="MESHES",
+                    help="only compare the compiled kernels with the numpy path on these meshes (gears = the "
+                         "size-2 sample, or real mesh names), k = 20")
     ap.add_argument("--quick", action="store_true", help="k=20 only, fire_room and small samples")
     ap.add_argument("--meshes", default=None, help="comma list of real meshes")
     ap.add_argument("--ks", default="1,5,10,20")
@@ -147,6 +175,9 @@ def main(argv=None):
     ap.add_argument("--no-samples", action="store_true")
     ap.add_argument("--size", type=int, default=None, help="sample size (default 3, quick 2)")
     a = ap.parse_args(argv)
+    if a.kernels:
+        kernels([m for m in a.kernels.split(",") if m])
+        return
     ks = [20] if a.quick else [int(x) for x in a.ks.split(",")]
     hs = tuple(a.heuristics.split(","))
     if a.scaling_only:

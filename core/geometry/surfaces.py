@@ -187,6 +187,8 @@ def split_shells(verts: np.ndarray, tris: np.ndarray, labels: np.ndarray) -> lis
         return []
     comp = connected_components(len(verts), np.concatenate([tris[:, 0], tris[:, 1]]),
                                 np.concatenate([tris[:, 1], tris[:, 2]]))
+    if comp.max() == 0:  # one shell using every vertex (the usual case): the slicing below is the identity
+        return [Piece(verts, np.asarray(tris, dtype=np.int64), labels)]
     tc = comp[tris[:, 0]]
     order = np.argsort(tc, kind="stable")
     bounds = np.flatnonzero(np.r_[True, tc[order][1:] != tc[order][:-1], True])
