@@ -1,4 +1,4 @@
-"""Compile core/native/src/kernels.c for every Blender platform and package each library
+"""Compile core/native/src/ (kernels.c and the parts it includes) for every Blender platform and package each library
 as a platform wheel ``tetra_convexify_native-<version>-py3-none-<tag>.whl``.
 
 One binary per platform serves every Python and numpy version (ctypes, no C-API), hence

@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 7  # must equal TC_ABI in kernels.c
+ABI = 7  # must equal TC_ABI in src/common.h
 
 
 class NativeUnavailable(RuntimeError):

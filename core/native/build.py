@@ -1,4 +1,5 @@
-"""Compile src/kernels.c with the pinned Zig C compiler (``python -m ziglang cc``).
+"""Compile src/kernels.c (one translation unit including the other src/ files) with the
+pinned Zig C compiler (``python -m ziglang cc``).
 
 Used by tools/build_native.py (all four platforms, packaged as wheels) and, in a
 development checkout only, by the loader to build the host library into .cache/native/
@@ -45,9 +46,16 @@ def host_platform() -> str | None:
     return None
 
 
+def sources() -> list[Path]:
+    """Every file of the library: kernels.c and the parts it includes."""
+    return sorted(p for p in SRC.parent.iterdir() if p.suffix in (".c", ".h"))
+
+
 def source_stamp() -> str:
-    """Hash of the source and the flags: a library built from other ones is stale."""
-    h = hashlib.sha256(SRC.read_bytes())
+    """Hash of the sources and the flags: a library built from other ones is stale."""
+    h = hashlib.sha256()
+    for p in sources():
+        h.update(p.name.encode() + b"\0" + p.read_bytes())
     h.update(" ".join(CFLAGS).encode())
     return h.hexdigest()[:16]
 

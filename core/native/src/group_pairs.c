@@ -1,0 +1,377 @@
+/* (needs tet_pairs.c) */
+#include "common.h"
+
+/* ---------------------------------------------------------------- group pairs
+ * The relation among the boundary tets of the cyclic groups of one view in one pass
+ * (tet_pairs.pair_relation is the numpy reference): candidates come from a uniform grid
+ * over the tets' projected bounding boxes (screen space), each pair once, and only pairs
+ * that can follow each other along a ray with imaginary cells between them: the ray leaves
+ * the front tet through one of its boundary faces that faces away from the viewer and
+ * enters the back tet through one that faces the viewer. Tets that do not project (a
+ * vertex at or behind the plane through the eye) or whose box covers much of the grid are
+ * "wide": paired with every other tet. */
+static void tc_facing(const double *A, uint8_t bmask, int persp, const double *v, int *away, int *toward) {
+    *away = *toward = 0; /* bit l: local face l faces away / towards the viewer */
+    for (int l = 0; l < 4; l++) {
+        if (!(bmask >> l & 1)) continue;
+        const int *f = tc_face[l];
+        double u[3], w[3], n[3], o[3];
+        tc_sub(A + 3 * f[1], A + 3 * f[0], u);
+        tc_sub(A + 3 * f[2], A + 3 * f[0], w);
+        tc_cross(u, w, n);
+        tc_sub(A + 3 * l, A + 3 * f[0], o);
+        double inward = tc_dot(n, o), s;
+        if (persp) {
+            double e[3];
+            tc_sub(v, A + 3 * f[0], e);
+            s = tc_dot(n, e);
+        } else {
+            s = -tc_dot(n, v);
+        }
+        if (inward > 0) s = -s; /* an inverted tet: its faces' vertex order points in */
+        if (s > 0) *toward |= 1 << l;
+        if (s < 0) *away |= 1 << l;
+    }
+}
+
+static int tc_cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static inline int32_t tc_cell(double x, double x0, double inv, int32_t G) {
+    double c = floor((x - x0) * inv);
+    if (!(c >= 0)) return 0;
+    if (c >= G) return G - 1;
+    return (int32_t)c;
+}
+
+/* tc_share_rays with each tet's half done once: its points (relative to the eye in
+ * perspective), the six axes of its edges, their validity and the tet's own range on each.
+ * The same operations in the same order as tc_share_rays, so the same answers. */
+typedef struct { double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3]; uint8_t ok[6]; } tc_sat;
+
+static void tc_sat_init(tc_sat *S, const double *A, int persp, const double *v) {
+    if (persp) {
+        double ca[3] = {0, 0, 0};
+        for (int q = 0; q < 4; q++)
+            for (int c = 0; c < 3; c++) {
+                S->P[3 * q + c] = A[3 * q + c] - v[c];
+                ca[c] += S->P[3 * q + c] / 4;
+            }
+        double la = tc_norm(ca);
+        if (la < 1e-300) la = 1e-300;
+        for (int c = 0; c < 3; c++) S->cd[c] = ca[c] / la;
+    } else {
+        memcpy(S->P, A, sizeof(double) * 12);
+    }
+    for (int k = 0; k < 6; k++) {
+        double e[3];
+        tc_sub(S->P + 3 * tc_edge[k][1], S->P + 3 * tc_edge[k][0], e);
+        if (persp) tc_cross(S->P + 3 * tc_edge[k][0], e, S->n[k]);
+        else tc_cross(e, v, S->n[k]);
+        double ln = tc_norm(S->n[k]), sc = tc_absmax(e);
+        if (sc < 1e-300) sc = 1e-300;
+        double lim = 1e-12 * sc * (persp ? tc_norm(S->P + 3 * tc_edge[k][0]) + sc : 1.0);
+        S->ok[k] = ln > lim;
+        S->ln[k] = ln;
+        tc_range(S->n[k], S->P, 0.0, &S->lo[k], &S->hi[k]);
+    }
+}
+
+static int tc_share_rays_sat(const tc_sat *SA, const tc_sat *SB, int persp, double tol) {
+    if (persp) {
+        double w[3], fa, fb, x;
+        for (int c = 0; c < 3; c++) w[c] = SA->cd[c] + SB->cd[c];
+        tc_range(w, SA->P, 0.0, &fa, &x);
+        tc_range(w, SB->P, 0.0, &fb, &x);
+        if (!(fa > 0 && fb > 0)) return 1; /* too close to project: a superset */
+    }
+    for (int t = 0; t < 2; t++) {
+        const tc_sat *S = t ? SB : SA, *O = t ? SA : SB;
+        for (int k = 0; k < 6; k++) {
+            if (!S->ok[k]) continue;
+            double olo, ohi, tt = tol * S->ln[k];
+            tc_range(S->n[k], O->P, 0.0, &olo, &ohi);
+            double alo = t ? olo : S->lo[k], ahi = t ? ohi : S->hi[k];
+            double blo = t ? S->lo[k] : olo, bhi = t ? S->hi[k] : ohi;
+            int apart = persp ? ((ahi <= tt && blo >= -tt) || (bhi <= tt && alo >= -tt))
+                              : (ahi <= blo + tt || bhi <= alo + tt);
+            if (apart) return 0;
+        }
+    }
+    return 1;
+}
+
+/* a growing list of (i, j, code) rows */
+typedef struct { int64_t *i, *j; int8_t *c; int64_t n, cap; int fail; } tc_rows;
+
+static void tc_rows_push(tc_rows *o, int64_t i, int64_t j, int8_t c) {
+    if (o->n == o->cap) {
+        int64_t cap = o->cap ? 2 * o->cap : 1024;
+        int64_t *ni = (int64_t *)realloc(o->i, sizeof(int64_t) * (size_t)cap);
+        if (ni) o->i = ni;
+        int64_t *nj = (int64_t *)realloc(o->j, sizeof(int64_t) * (size_t)cap);
+        if (nj) o->j = nj;
+        int8_t *nc = (int8_t *)realloc(o->c, (size_t)cap);
+        if (nc) o->c = nc;
+        if (!ni || !nj || !nc) { o->fail = 1; return; }
+        o->cap = cap;
+    }
+    o->i[o->n] = i; o->j[o->n] = j; o->c[o->n] = c; o->n++;
+}
+
+static void tc_rows_free(tc_rows *o) { free(o->i); free(o->j); free(o->c); }
+
+/* pair (i < j): append (i, j, code) when it counts */
+static inline void tc_pair_edge(const double *X, const tc_sat *sat, const uint8_t *fl, int64_t i, int64_t j,
+                                int persp, const double *v, double tol, tc_rows *o) {
+    const double *A = X + 12 * i, *B = X + 12 * j;
+    if (!tc_share_rays_sat(sat + i, sat + j, persp, tol)) return;
+    int f = tc_front_of(A, B, persp, v, tol), code;
+    if (f == 0) code = 2;
+    else if (f > 0) { if (!((fl[j] & 1) && (fl[i] & 2))) return; code = 1; } /* j in front */
+    else { if (!((fl[i] & 1) && (fl[j] & 2))) return; code = -1; }
+    tc_rows_push(o, i, j, (int8_t)code);
+}
+
+static inline int tc_useful(const uint8_t *fl, int64_t i, int64_t j) {
+    return ((fl[i] & 1) && (fl[j] & 2)) || ((fl[j] & 1) && (fl[i] & 2));
+}
+
+/* box b (4: x lo, hi, y lo, hi) of the projected vertices P (8) of the faces in mask */
+static void tc_face_box(const double *P, int mask, double *b) {
+    b[0] = b[2] = INFINITY; b[1] = b[3] = -INFINITY;
+    for (int l = 0; l < 4; l++) {
+        if (!(mask >> l & 1)) continue;
+        for (int q = 0; q < 3; q++) {
+            const double *p = P + 2 * tc_face[l][q];
+            if (p[0] < b[0]) b[0] = p[0];
+            if (p[0] > b[1]) b[1] = p[0];
+            if (p[1] < b[2]) b[2] = p[1];
+            if (p[1] > b[3]) b[3] = p[1];
+        }
+    }
+}
+
+static inline int tc_boxes_meet(const double *a, const double *b) {
+    return fmax(a[0], b[0]) <= fmin(a[1], b[1]) && fmax(a[2], b[2]) <= fmin(a[3], b[3]);
+}
+
+/* The rows of tc_group_pairs, appended to o; returns their number or TC_ENOMEM. A pair
+ * is a candidate when the box of one tet's away faces meets the box of the other's toward
+ * faces (projected; a ray through both faces is in both boxes). */
+static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
+                             int32_t persp, const double *view, double tol, tc_rows *o) {
+    if (g < 2) return 0;
+    uint8_t *fl = (uint8_t *)calloc((size_t)g, 1);
+    double *box = (double *)malloc(sizeof(double) * 12 * (size_t)g); /* tet, away, toward boxes */
+    double *ext = (double *)malloc(sizeof(double) * (size_t)g);
+    int64_t *wide = (int64_t *)malloc(sizeof(int64_t) * (size_t)g);
+    tc_sat *sat = (tc_sat *)malloc(sizeof(tc_sat) * (size_t)g);
+    int32_t *cnt = NULL, *ent = NULL, *cov = NULL;
+    double *cone = NULL;
+    if (!fl || !box || !ext || !wide || !sat) goto oom;
+    /* the image plane: axes u, w and, for a perspective view, the forward axis f */
+    double u[3], w[3], f[3] = {0, 0, 0};
+    if (persp) {
+        for (int64_t i = 0; i < g; i++) {
+            double c[3] = {0, 0, 0};
+            for (int q = 0; q < 4; q++)
+                for (int a = 0; a < 3; a++) c[a] += (X[12 * i + 3 * q + a] - view[a]) / 4;
+            double l = tc_norm(c);
+            if (l > 0) for (int a = 0; a < 3; a++) f[a] += c[a] / l;
+        }
+    } else {
+        for (int a = 0; a < 3; a++) f[a] = view[a];
+    }
+    double lf = tc_norm(f);
+    if (!(lf > 0)) { f[0] = 0; f[1] = 0; f[2] = 1; lf = 1; }
+    for (int a = 0; a < 3; a++) f[a] /= lf;
+    double t0[3] = {1, 0, 0};
+    if (fabs(f[0]) > 0.6) { t0[0] = 0; t0[1] = 1; }
+    tc_cross(f, t0, u);
+    double lu = tc_norm(u);
+    for (int a = 0; a < 3; a++) u[a] /= lu;
+    tc_cross(f, u, w);
+    int64_t n_wide = 0, n_box = 0;
+    for (int64_t i = 0; i < g; i++) {
+        int away, toward;
+        tc_facing(X + 12 * i, bmask[i], persp, view, &away, &toward);
+        fl[i] = (uint8_t)((away != 0) | (toward != 0) << 1);
+        if (!fl[i]) continue; /* no boundary face a ray crosses: never a neighbour across imaginary cells */
+        tc_sat_init(sat + i, X + 12 * i, persp, view);
+        double P[8];
+        int proj = 1;
+        for (int q = 0; q < 4; q++) {
+            const double *p = X + 12 * i + 3 * q;
+            double r[3] = {p[0], p[1], p[2]};
+            if (persp) {
+                tc_sub(p, view, r);
+                double d = tc_dot(r, f);
+                if (!(d > 1e-9 * tc_norm(r))) { proj = 0; break; }
+                P[2 * q] = tc_dot(r, u) / d; P[2 * q + 1] = tc_dot(r, w) / d;
+            } else {
+                P[2 * q] = tc_dot(r, u); P[2 * q + 1] = tc_dot(r, w);
+            }
+        }
+        double *b = box + 12 * i;
+        if (proj) {
+            tc_face_box(P, 15, b);
+            tc_face_box(P, away, b + 4);
+            tc_face_box(P, toward, b + 8);
+        }
+        if (!proj || !isfinite(b[0] + b[1] + b[2] + b[3])) { fl[i] |= 4; wide[n_wide++] = i; continue; }
+        fl[i] |= 8; /* its boxes are the projection's */
+        ext[n_box++] = fmax(b[1] - b[0], b[3] - b[2]);
+    }
+    /* the grid: cells about the median box size, at most about 4 cells per tet */
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (int64_t i = 0; i < g; i++) {
+        if (!fl[i] || (fl[i] & 4)) continue;
+        const double *b = box + 12 * i;
+        if (b[0] < lo[0]) lo[0] = b[0];
+        if (b[1] > hi[0]) hi[0] = b[1];
+        if (b[2] < lo[1]) lo[1] = b[2];
+        if (b[3] > hi[1]) hi[1] = b[3];
+    }
+    int64_t G = 1, Gx = 1, Gy = 1;
+    double x0 = 0, y0 = 0, inv = 1;
+    if (n_box > 0) {
+        qsort(ext, (size_t)n_box, sizeof(double), tc_cmp_double);
+        double span = fmax(hi[0] - lo[0], hi[1] - lo[1]);
+        double eps = 1e-9 * (span > 0 ? span : 1.0) + 1e-300;
+        double cs = fmax(ext[n_box / 2], span / 4096);
+        if (!(cs > 0)) cs = 1.0;
+        for (;;) {
+            Gx = (int64_t)((hi[0] - lo[0]) / cs) + 1;
+            Gy = (int64_t)((hi[1] - lo[1]) / cs) + 1;
+            if (Gx * Gy <= 4 * n_box + 64) break;
+            cs *= 1.5;
+        }
+        G = Gx * Gy;
+        x0 = lo[0] - eps; y0 = lo[1] - eps; inv = 1.0 / cs;
+        /* two lists per cell: tets by their away box (cells 0..G-1), by their toward box (G..2G-1) */
+        cnt = (int32_t *)calloc(2 * (size_t)G + 1, sizeof(int32_t));
+        cov = (int32_t *)malloc(sizeof(int32_t) * 8 * (size_t)g);
+        if (!cnt || !cov) goto oom;
+        int64_t limit = G / 8 > 64 ? G / 8 : 64, total = 0;
+        for (int64_t i = 0; i < g; i++) {
+            if (!fl[i] || (fl[i] & 4)) continue;
+            for (int k = 0; k < 12; k += 2) { box[12 * i + k] -= eps; box[12 * i + k + 1] += eps; } /* inflated */
+            const double *b = box + 12 * i;
+            int32_t c0 = tc_cell(b[0], x0, inv, (int32_t)Gx), c1 = tc_cell(b[1], x0, inv, (int32_t)Gx);
+            int32_t c2 = tc_cell(b[2], y0, inv, (int32_t)Gy), c3 = tc_cell(b[3], y0, inv, (int32_t)Gy);
+            if ((int64_t)(c1 - c0 + 1) * (c3 - c2 + 1) > limit) { fl[i] |= 4; wide[n_wide++] = i; continue; }
+            for (int side = 0; side < 2; side++) {
+                int32_t *c = cov + 8 * i + 4 * side;
+                const double *bb = b + 4 + 4 * side;
+                if (!(fl[i] >> side & 1)) { c[0] = 1; c[1] = 0; continue; } /* no such faces: no cells */
+                c[0] = tc_cell(bb[0], x0, inv, (int32_t)Gx); c[1] = tc_cell(bb[1], x0, inv, (int32_t)Gx);
+                c[2] = tc_cell(bb[2], y0, inv, (int32_t)Gy); c[3] = tc_cell(bb[3], y0, inv, (int32_t)Gy);
+                total += (int64_t)(c[1] - c[0] + 1) * (c[3] - c[2] + 1);
+                for (int32_t cy = c[2]; cy <= c[3]; cy++)
+                    for (int32_t cx = c[0]; cx <= c[1]; cx++) cnt[side * G + (int64_t)cy * Gx + cx + 1]++;
+            }
+        }
+        for (int64_t c = 0; c < 2 * G; c++) cnt[c + 1] += cnt[c];
+        ent = (int32_t *)malloc(sizeof(int32_t) * (size_t)(total > 0 ? total : 1));
+        if (!ent) goto oom;
+        for (int64_t i = 0; i < g; i++) {
+            if (!fl[i] || (fl[i] & 4)) continue;
+            for (int side = 0; side < 2; side++) {
+                const int32_t *c = cov + 8 * i + 4 * side;
+                if (c[0] > c[1]) continue;
+                for (int32_t cy = c[2]; cy <= c[3]; cy++)
+                    for (int32_t cx = c[0]; cx <= c[1]; cx++) ent[cnt[side * G + (int64_t)cy * Gx + cx]++] = (int32_t)i;
+            }
+        }
+        for (int64_t c = 2 * G; c > 0; c--) cnt[c] = cnt[c - 1]; /* back to starts */
+        cnt[0] = 0;
+        for (int64_t c = 0; c < G; c++) {
+            int32_t cx = (int32_t)(c % Gx), cy = (int32_t)(c / Gx);
+            for (int32_t a = cnt[c]; a < cnt[c + 1]; a++) {
+                int64_t p = ent[a];
+                const double *ap = box + 12 * p + 4;
+                for (int32_t b = cnt[G + c]; b < cnt[G + c + 1]; b++) {
+                    int64_t q = ent[b];
+                    if (q == p || label[p] != label[q]) continue;
+                    const double *tq = box + 12 * q + 8;
+                    double mx = fmax(ap[0], tq[0]), my = fmax(ap[2], tq[2]);
+                    if (mx > fmin(ap[1], tq[1]) || my > fmin(ap[3], tq[3])) continue;
+                    /* each (away, toward) pair once: in the cell of the overlap's low corner */
+                    if (tc_cell(mx, x0, inv, (int32_t)Gx) != cx || tc_cell(my, y0, inv, (int32_t)Gy) != cy) continue;
+                    /* a pair that meets both ways is tested once, from its smaller away tet */
+                    if (q < p && (fl[q] & 1) && (fl[p] & 2) && tc_boxes_meet(box + 12 * q + 4, box + 12 * p + 8))
+                        continue;
+                    tc_pair_edge(X, sat, fl, p < q ? p : q, p < q ? q : p, persp, view, tol, o);
+                }
+            }
+        }
+    }
+    /* wide tets meet every other one whose face boxes (both projected) or, in perspective,
+     * whose cone from the eye overlaps theirs (tet_pairs._bounds: pi for one next to the eye) */
+    if (n_wide && persp) {
+        cone = (double *)malloc(sizeof(double) * 4 * (size_t)g);
+        if (!cone) goto oom;
+        for (int64_t i = 0; i < g; i++) {
+            double c[3] = {0, 0, 0}, rad = 0, *q = cone + 4 * i;
+            for (int p = 0; p < 4; p++)
+                for (int a = 0; a < 3; a++) c[a] += X[12 * i + 3 * p + a] / 4;
+            for (int p = 0; p < 4; p++) {
+                double e[3];
+                tc_sub(X + 12 * i + 3 * p, c, e);
+                if (tc_norm(e) > rad) rad = tc_norm(e);
+            }
+            tc_sub(c, view, q);
+            double dist = tc_norm(q);
+            for (int a = 0; a < 3; a++) q[a] /= dist > 1e-300 ? dist : 1e-300;
+            q[3] = dist > rad * 1.0001 ? asin(fmin(rad / dist, 1.0)) : 3.141592653589793;
+        }
+    }
+    for (int64_t a = 0; a < n_wide; a++) {
+        int64_t wd = wide[a];
+        for (int64_t t = 0; t < g; t++) {
+            if (t == wd || !fl[t] || label[t] != label[wd]) continue;
+            if ((fl[t] & 4) && t < wd) continue; /* two wide tets: once */
+            if (!tc_useful(fl, wd, t)) continue;
+            if ((fl[t] & 8) && (fl[wd] & 8)) {
+                const double *bw = box + 12 * wd, *bt = box + 12 * t;
+                if (!((fl[wd] & 1) && (fl[t] & 2) && tc_boxes_meet(bw + 4, bt + 8)) &&
+                    !((fl[t] & 1) && (fl[wd] & 2) && tc_boxes_meet(bt + 4, bw + 8)))
+                    continue;
+            } else if (cone) {
+                const double *qi = cone + 4 * wd, *qj = cone + 4 * t;
+                double d = tc_dot(qi, qj);
+                d = d < -1 ? -1 : (d > 1 ? 1 : d);
+                if (acos(d) > qi[3] + qj[3] + 1e-12) continue;
+            }
+            int64_t i = wd < t ? wd : t, j = wd < t ? t : wd;
+            tc_pair_edge(X, sat, fl, i, j, persp, view, tol, o);
+        }
+    }
+    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
+    return o->fail ? TC_ENOMEM : o->n;
+oom:
+    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
+    return TC_ENOMEM;
+}
+
+/* X (g, 4, 3) tets, label (g): only pairs of equal labels, bmask (g): bit l set when local
+ * face l (opposite vertex l) is a boundary face. Writes up to cap (i, j, code) rows, code
+ * as tc_tet_pairs; returns how many there are (call again with a larger cap when more). */
+TC_API int64_t tc_group_pairs(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
+                              int32_t persp, const double *view, double tol, int64_t cap,
+                              int64_t *oi, int64_t *oj, int8_t *oc) {
+    if (g < 0) return TC_EINPUT;
+    tc_rows o = {0};
+    int64_t k = tc_group_rows(g, X, label, bmask, persp, view, tol, &o);
+    if (k > 0) {
+        int64_t w = k < cap ? k : cap;
+        memcpy(oi, o.i, sizeof(int64_t) * (size_t)w);
+        memcpy(oj, o.j, sizeof(int64_t) * (size_t)w);
+        memcpy(oc, o.c, (size_t)w);
+    }
+    tc_rows_free(&o);
+    return k;
+}

@@ -1,0 +1,144 @@
+#include "common.h"
+
+/* ---------------------------------------------------------------- tet pairs
+ * The exact visibility relation of two tets (core/visibility/tet_pairs.py is the numpy
+ * reference, same tests, same tolerances): whether a view ray passes through both
+ * (separating axes of the projections, or planes through the eye and an edge), and
+ * which one is in front (the best of the 44 candidate separating planes: 4 faces of
+ * each, and a plane through an edge of one parallel to an edge of the other). */
+
+static int tc_share_rays(const double *A, const double *B, int persp, const double *v, double tol) {
+    double RA[12], RB[12];
+    const double *PA = A, *PB = B;
+    if (persp) {
+        double ca[3] = {0, 0, 0}, cb[3] = {0, 0, 0}, w[3];
+        for (int q = 0; q < 4; q++)
+            for (int c = 0; c < 3; c++) {
+                RA[3 * q + c] = A[3 * q + c] - v[c];
+                RB[3 * q + c] = B[3 * q + c] - v[c];
+                ca[c] += RA[3 * q + c] / 4; cb[c] += RB[3 * q + c] / 4;
+            }
+        double la = tc_norm(ca), lb = tc_norm(cb);
+        if (la < 1e-300) la = 1e-300;
+        if (lb < 1e-300) lb = 1e-300;
+        for (int c = 0; c < 3; c++) w[c] = ca[c] / la + cb[c] / lb;
+        double fa, fb;
+        tc_range(w, RA, 0.0, &fa, &la);
+        tc_range(w, RB, 0.0, &fb, &lb);
+        if (!(fa > 0 && fb > 0)) return 1; /* too close to project: a superset */
+        PA = RA; PB = RB;
+    }
+    for (int t = 0; t < 2; t++) {
+        const double *P = t ? PB : PA;
+        for (int k = 0; k < 6; k++) {
+            double e[3], n[3];
+            tc_sub(P + 3 * tc_edge[k][1], P + 3 * tc_edge[k][0], e);
+            if (persp) tc_cross(P + 3 * tc_edge[k][0], e, n);
+            else tc_cross(e, v, n);
+            double ln = tc_norm(n), sc = tc_absmax(e);
+            if (sc < 1e-300) sc = 1e-300;
+            double lim = 1e-12 * sc * (persp ? tc_norm(P + 3 * tc_edge[k][0]) + sc : 1.0);
+            if (!(ln > lim)) continue;
+            double alo, ahi, blo, bhi, tt = tol * ln;
+            tc_range(n, PA, 0.0, &alo, &ahi);
+            tc_range(n, PB, 0.0, &blo, &bhi);
+            int apart = persp ? ((ahi <= tt && blo >= -tt) || (bhi <= tt && alo >= -tt))
+                              : (ahi <= blo + tt || bhi <= alo + tt);
+            if (apart) return 0;
+        }
+    }
+    return 1;
+}
+
+static int tc_front_of(const double *A, const double *B, int persp, const double *v, double tol) {
+    double ea[6][3], eb[6][3], ref = 0;
+    for (int k = 0; k < 6; k++) {
+        tc_sub(A + 3 * tc_edge[k][1], A + 3 * tc_edge[k][0], ea[k]);
+        tc_sub(B + 3 * tc_edge[k][1], B + 3 * tc_edge[k][0], eb[k]);
+        if (tc_absmax(ea[k]) > ref) ref = tc_absmax(ea[k]);
+        if (tc_absmax(eb[k]) > ref) ref = tc_absmax(eb[k]);
+    }
+    double best = -INFINITY, best_s = 0, best_flip = 1;
+    for (int c = 0; c < 44; c++) {
+        double n[3], u[3], w[3];
+        const double *p;
+        if (c < 8) {
+            const double *P = c < 4 ? A : B;
+            const int *f = tc_face[c & 3];
+            tc_sub(P + 3 * f[1], P + 3 * f[0], u);
+            tc_sub(P + 3 * f[2], P + 3 * f[0], w);
+            tc_cross(u, w, n);
+            p = P + 3 * f[0];
+        } else {
+            int i = (c - 8) / 6, j = (c - 8) % 6;
+            tc_cross(ea[i], eb[j], n);
+            p = A + 3 * tc_edge[i][0];
+        }
+        double ln = tc_norm(n);
+        if (!(ln > 1e-12 * ref * ref)) continue;
+        n[0] /= ln; n[1] /= ln; n[2] /= ln;
+        double d = -tc_dot(n, p), alo, ahi, blo, bhi;
+        tc_range(n, A, d, &alo, &ahi);
+        tc_range(n, B, d, &blo, &bhi);
+        double m1 = blo - ahi, m2 = alo - bhi, m = m1 > m2 ? m1 : m2;
+        if (m > best) {
+            best = m;
+            best_flip = m1 >= m2 ? 1.0 : -1.0;
+            /* the separating plane lies between the extremes, not always through p */
+            double mid = (m1 >= m2 ? ahi + blo : alo + bhi) / 2;
+            best_s = persp ? tc_dot(n, v) + d - mid : -tc_dot(n, v);
+            if (m >= 0) break; /* separates: any such plane gives the same answer */
+        }
+    }
+    if (!(best >= -tol)) return 0;
+    double s = best_s * best_flip;
+    return s > 0 ? 1 : (s < 0 ? -1 : 0);
+}
+
+/* out[k] for the pair (pi[k], pj[k]) of tets X (g, 4, 3): 0 no view ray through both,
+ * +1 pj is in front (a ray meets it first), -1 pi is, 2 they share rays but no plane
+ * separates them (both orders: a superset). view: the eye (persp) or the unit direction. */
+TC_API int32_t tc_tet_pairs(int64_t g, const double *X, int64_t k, const int64_t *pi, const int64_t *pj,
+                            int32_t persp, const double *view, double tol, int8_t *out) {
+    for (int64_t q = 0; q < k; q++)
+        if (pi[q] < 0 || pi[q] >= g || pj[q] < 0 || pj[q] >= g) return TC_EINPUT;
+    for (int64_t q = 0; q < k; q++) {
+        const double *A = X + 12 * pi[q], *B = X + 12 * pj[q];
+        if (!tc_share_rays(A, B, persp, view, tol)) { out[q] = 0; continue; }
+        int f = tc_front_of(A, B, persp, view, tol);
+        out[q] = (int8_t)(f == 0 ? 2 : f);
+    }
+    return 0;
+}
+
+/* Candidate tet pairs of a sweep (tet_pairs.candidate_pairs is the numpy reference): tets
+ * sorted by the low end of their sweep interval; tet j > i is tested while j < hi[i]. A
+ * pair is kept when the centres q (g, 3) are within the radii's sum: a distance
+ * (orthographic) or the angle between unit directions (perspective). Returns the number
+ * of pairs written to oi, oj (at most cap). */
+TC_API int64_t tc_near_pairs(int64_t g, const double *q, const double *r, const int64_t *hi, int32_t persp,
+                             int64_t cap, int64_t *oi, int64_t *oj) {
+    int64_t k = 0;
+    for (int64_t i = 0; i < g; i++) {
+        if (hi[i] > g) return TC_EINPUT;
+        const double *a = q + 3 * i;
+        for (int64_t j = i + 1; j < hi[i]; j++) {
+            const double *b = q + 3 * j;
+            int near;
+            if (persp) {
+                double d = tc_dot(a, b);
+                d = d < -1 ? -1 : (d > 1 ? 1 : d);
+                near = acos(d) <= r[i] + r[j] + 1e-12;
+            } else {
+                double e[3];
+                tc_sub(a, b, e);
+                near = tc_norm(e) <= r[i] + r[j];
+            }
+            if (near) {
+                if (k >= cap) return TC_EINPUT;
+                oi[k] = i; oj[k] = j; k++;
+            }
+        }
+    }
+    return k;
+}
