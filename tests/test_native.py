@@ -197,6 +197,36 @@ def test_connected_components_native_equals_numpy_and_brute_force(seed, monkeypa
         assert np.array_equal(lab, want), k
 
 
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+def test_union_convexity_native_equals_numpy(monkeypatch):
+    # merging._union_convex against native.union_convex on cells of random points and
+    # triangles (the arithmetic only: same decisions, row by row), with planes through cell
+    # vertices so that many tests sit near the tolerance
+    from tetra_convexify.core.convexify import merging
+    from tetra_convexify.core.geometry.tolerance import COPLANAR_COS
+
+    rng = np.random.default_rng(17)
+    nc, per_v, per_t = 40, 8, 10
+    verts = rng.normal(size=(nc * per_v, 3))
+    vo = np.arange(0, nc * per_v + 1, per_v)
+    to = np.arange(0, nc * per_t + 1, per_t)
+    tris = (np.repeat(vo[:-1], per_t)[:, None] + rng.integers(0, per_v, (nc * per_t, 3))).astype(np.int64)
+    n = rng.normal(size=(len(tris), 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    # every vertex behind each plane, the farthest ones 0 to 0.31 in front of it (tol 0.3)
+    d = -(n @ verts.T).max(axis=1) + rng.choice([0.0, 0.0, 0.1, 0.29, 0.31], len(tris))
+    usable = rng.random(len(tris)) < 0.8
+    cut_planes = np.c_[n[:8], d[:8]]
+    cut_planes[:4, :3] = n[:4]  # some cuts coplanar with triangles
+    rows = np.stack([rng.integers(0, nc, 400), rng.integers(0, nc, 400), rng.integers(0, 8, 400)], axis=1)
+    nat = merging._union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, 0.3)
+    monkeypatch.setenv(native.ENV_KERNEL, "numpy")
+    ref = merging._union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, 0.3)
+    assert 20 < ref.sum() < len(rows) - 20 and np.array_equal(nat, ref), (ref.sum(), (nat != ref).sum())
+    assert native.union_convex(rows + [nc, 0, 0], verts, tris, vo, to, n, d, usable, cut_planes, 0.3,
+                               COPLANAR_COS) is None  # a cell out of range: the reference runs
+
+
 @pytest.mark.parametrize("n", [200_000])
 def test_native_scc_on_a_long_cycle_and_a_long_chain(n, monkeypatch):
     # deep recursion in a recursive Tarjan: the iterative one must handle it (the numpy

@@ -19,6 +19,7 @@ from .labels import LabelScheme, Piece
 from ..geometry.hull import hull_gap
 from ..geometry.manifold_io import from_manifold, to_manifold
 from ..geometry.surfaces import concatenate_pieces, surface_volume
+from .. import native
 from ..geometry.tolerance import COPLANAR_COS, DUST_RATIO, TINY, VOLUME_RTOL, sliver_altitude
 from ..geometry.triangles import sliver_mask, triangle_planes
 from ..graph import expand_ranges
@@ -163,7 +164,12 @@ def _union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, tol):
     """(r,) whether every vertex of b lies within ``tol`` behind every usable triangle plane
     of a that is not in the cut plane, and the same with a and b swapped. For two convex
     cells on either side of one plane this holds exactly when their union is convex (the
-    union is then the intersection of both cells' other half-spaces)."""
+    union is then the intersection of both cells' other half-spaces). native.union_convex is
+    the same test compiled, stopping at the first vertex in front."""
+    if native.kernel() == "native":
+        res = native.union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, tol, COPLANAR_COS)
+        if res is not None:
+            return res
     ok = np.ones(len(rows), dtype=bool)
     for x, y in ((0, 1), (1, 0)):
         a, b, cid = rows[:, x], rows[:, y], rows[:, 2]

@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 7  # must equal TC_ABI in src/common.h
+ABI = 8  # must equal TC_ABI in src/common.h
 
 
 class NativeUnavailable(RuntimeError):
@@ -82,6 +82,9 @@ def _bind(lib):
     lib.tc_order_groups.restype = _i32
     lib.tc_order_groups.argtypes = [_i32, _i32, _i32p, _i32p, _i8p, _i32p, _i32, i64p, _i32p, _f64p, _u8p, _i32,
                                     _f64p, ctypes.c_double, _i32p, _i32p]
+    lib.tc_union_convex.restype = _i32
+    lib.tc_union_convex.argtypes = [i64, i64p, i64, _f64p, i64, i64p, i64, i64p, i64p, _f64p, _f64p, _u8p, i64,
+                                    _f64p, ctypes.c_double, ctypes.c_double, _u8p]
     lib.tc_components.restype = _i32
     lib.tc_components.argtypes = [i64, i64, i64p, i64p, i64p]
     lib.tc_sort_view.restype = _i32
@@ -327,6 +330,22 @@ def components(n: int, a: np.ndarray, b: np.ndarray, lib=None):
     if (lib or library()).tc_components(int(n), len(a), a, b, labels) < 0:
         return None
     return labels[:n]
+
+
+def union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, tol: float, coplanar_cos: float, lib=None):
+    """merging._union_convex's (r,) bool, the loops stopping at the first vertex in front;
+    None when an index is out of range (the caller runs the reference)."""
+    rows = np.ascontiguousarray(rows, np.int64).reshape(-1, 3)
+    verts, n, d = _f64(verts).reshape(-1, 3), _f64(n).reshape(-1, 3), _f64(d)
+    tris = np.ascontiguousarray(tris, np.int64).reshape(-1, 3)
+    vo, to = np.ascontiguousarray(vo, np.int64), np.ascontiguousarray(to, np.int64)
+    usable = np.ascontiguousarray(usable, np.uint8)
+    cut_planes = _f64(cut_planes).reshape(-1, 4)
+    ok = np.empty(max(len(rows), 1), np.uint8)
+    if (lib or library()).tc_union_convex(len(rows), rows, len(verts), verts, len(tris), tris, len(vo) - 1, vo, to, n, d,
+                                          usable, len(cut_planes), cut_planes, float(tol), float(coplanar_cos), ok) < 0:
+        return None
+    return ok[:len(rows)].astype(bool)
 
 
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:

@@ -6,6 +6,7 @@
  *   tet_pairs.c     the exact visibility relation of two tets
  *   group_pairs.c   that relation among the boundary tets of a view's cyclic groups
  *   order_groups.c  the order of those groups' tets
+ *   merging.c       the convexity test of merging two cells across a cut
  *
  * Graph layout shared by the kernels (built once per sort graph, see core/native):
  *   ptr  (n+1) int32   half-edges of node u are he[ptr[u]] .. he[ptr[u+1]-1]
@@ -27,3 +28,4 @@ TC_API int32_t tc_abi_version(void) { return TC_ABI; }
 #include "tet_pairs.c"
 #include "group_pairs.c"
 #include "order_groups.c"
+#include "merging.c"
