@@ -68,8 +68,7 @@ def _components(man, label: int, min_vol: float):
     """(pieces, slivers): the connected pieces of a manifold, split at ``min_vol``. Slivers
     are too small to cut further but are exterior volume all the same: the caller keeps
     them (merged into a neighbouring cell at the end) so no volume and no boundary area is lost."""
-    shells = group_shells(man, label, 0.0)
-    vols = [surface_volume(p.verts, p.tris) for p in shells]
+    shells, vols = group_shells(man, label, 0.0, volumes=True)
     return [s for s, v in zip(shells, vols) if v > min_vol], [s for s, v in zip(shells, vols) if v <= min_vol]
 
 

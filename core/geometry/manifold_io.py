@@ -58,14 +58,15 @@ def from_manifold(man, new_label: int):
     return Piece(verts, tris, labels)
 
 
-def group_shells(man, new_label: int, min_vol: float):
+def group_shells(man, new_label: int, min_vol: float, volumes: bool = False):
     """Connected pieces of a manifold as ``Piece``s. ``decompose`` returns every
     closed shell on its own; a shell of negative volume is a hole (an island of the mesh
-    touching the rest only at a point or nowhere) and is merged into the shell around it."""
+    touching the rest only at a point or nowhere) and is merged into the shell around it.
+    With ``volumes``: (pieces, their volumes as surface_volume gives them)."""
     shells = split_shells(*from_manifold(man, new_label))
     vols = [surface_volume(v, t) for v, t, _ in shells]
     outer = [i for i, vol in enumerate(vols) if vol > 0]
-    groups = {i: [shells[i]] for i in outer}
+    groups = {i: [i] for i in outer}
     for i, vol in enumerate(vols):  # loop over shells of one piece
         if vol >= 0 or not outer:
             continue
@@ -73,17 +74,20 @@ def group_shells(man, new_label: int, min_vol: float):
         q = v[t[int(np.argmax(triangle_planes(v, t)[2]))]].mean(axis=0)
         inside = [o for o in outer if abs(winding_number(shells[o][0], shells[o][1], q)) > 0.5]
         host = min(inside, key=lambda o: vols[o]) if inside else outer[0]
-        groups[host].append(shells[i])
-    out = []
+        groups[host].append(i)
+    out, out_vols = [], []
     for i in outer:
         parts = groups[i]
-        if sum(surface_volume(v, t) for v, t, _ in parts) <= min_vol:
+        if sum(vols[j] for j in parts) <= min_vol:
             continue
         if len(parts) == 1:
-            out.append(parts[0])
+            out.append(shells[i])
+            out_vols.append(vols[i])
             continue
-        offs = np.cumsum([0] + [len(p.verts) for p in parts[:-1]])
-        out.append(Piece(np.concatenate([p.verts for p in parts]),
-                         np.concatenate([p.tris + o for p, o in zip(parts, offs)]),
-                         np.concatenate([p.labels for p in parts])))
-    return out
+        pieces = [shells[j] for j in parts]
+        offs = np.cumsum([0] + [len(p.verts) for p in pieces[:-1]])
+        out.append(Piece(np.concatenate([p.verts for p in pieces]),
+                         np.concatenate([p.tris + o for p, o in zip(pieces, offs)]),
+                         np.concatenate([p.labels for p in pieces])))
+        out_vols.append(surface_volume(out[-1].verts, out[-1].tris) if volumes else None)
+    return (out, out_vols) if volumes else out
