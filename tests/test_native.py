@@ -327,6 +327,22 @@ def test_triangle_primitives_are_bit_equal_to_numpy(monkeypatch):
             got[k] = (*triangle_planes(v, tris), surface_volume(v, tris), *manifold_edge_pairs(tris, nv))
         for a, b in zip(got["numpy"], got["native"]):
             assert np.array_equal(a, b), t
+    # far vertex distances need manifold edges: a closed surface (the gears' boundary), jittered
+    from tetra_convexify.core.geometry.surfaces import far_vertex_distances
+
+    gears = make_sample("gears", 2)
+    surf = gears.boundary_faces.astype(np.int64)
+    for t in range(3):
+        v = gears.points + rng.normal(scale=1e-3 * t, size=gears.points.shape)
+        n, d, _ = triangle_planes(v, surf)
+        got = {}
+        for k in ("numpy", "native"):
+            monkeypatch.setenv(native.ENV_KERNEL, k)
+            got[k] = far_vertex_distances(v, surf, n, d)
+        assert len(got["numpy"][0]) == 3 * len(surf) // 2
+        for a, b in zip(got["numpy"], got["native"]):
+            assert np.array_equal(a, b), t
+    v, tris, nv = v, surf, len(v)
     # an index out of range: the reference's IndexError, not a crash in C
     monkeypatch.setenv(native.ENV_KERNEL, "native")
     assert native.triangle_planes(v, tris + nv) is None and native.manifold_edge_pairs(tris + nv, nv) is None

@@ -83,6 +83,10 @@ def far_vertex_distances(verts: np.ndarray, tris: np.ndarray, n: np.ndarray, d: 
     s1 = far vertex of t2 against plane (n, d)[t1], s2 = far vertex of t1 against t2's.
     Both positive: a reflex edge; both near 0: coplanar neighbours."""
     h1, h2 = manifold_edge_pairs(tris, len(verts))
+    if native.kernel() == "native" and len(h1):
+        out = native.far_vertex_distances(verts, tris, n, d, h1, h2)
+        if out is not None:
+            return out
     t1, t2 = h1 // 3, h2 // 3
     far1 = tris[t1, (h1 % 3 + 2) % 3]
     far2 = tris[t2, (h2 % 3 + 2) % 3]

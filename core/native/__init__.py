@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 8  # must equal TC_ABI in src/common.h
+ABI = 9  # must equal TC_ABI in src/common.h
 
 
 class NativeUnavailable(RuntimeError):
@@ -82,6 +82,9 @@ def _bind(lib):
     lib.tc_order_groups.restype = _i32
     lib.tc_order_groups.argtypes = [_i32, _i32, _i32p, _i32p, _i8p, _i32p, _i32, i64p, _i32p, _f64p, _u8p, _i32,
                                     _f64p, ctypes.c_double, _i32p, _i32p]
+    lib.tc_far_vertex_distances.restype = _i32
+    lib.tc_far_vertex_distances.argtypes = [i64, _f64p, i64, i64p, _f64p, _f64p, i64, i64p, i64p, i64p, i64p,
+                                            _f64p, _f64p]
     lib.tc_union_convex.restype = _i32
     lib.tc_union_convex.argtypes = [i64, i64p, i64, _f64p, i64, i64p, i64, i64p, i64p, _f64p, _f64p, _u8p, i64,
                                     _f64p, ctypes.c_double, ctypes.c_double, _u8p]
@@ -237,6 +240,23 @@ def manifold_edge_pairs(tris, n_verts: int, lib=None):
     if k < 0:
         return None
     return h1[:k], h2[:k]
+
+
+def far_vertex_distances(verts, tris, n, d, h1, h2, lib=None):
+    """(t1, t2, s1, s2) bit-equal to geometry.surfaces.far_vertex_distances for its edge
+    pairs (h1, h2); None as above."""
+    args = _tri_args(verts, tris)
+    if args is None:
+        return None
+    v, t = args
+    h1, h2 = np.ascontiguousarray(h1, np.int64), np.ascontiguousarray(h2, np.int64)
+    k = len(h1)
+    t1, t2 = np.empty(max(k, 1), np.int64), np.empty(max(k, 1), np.int64)
+    s1, s2 = np.empty(max(k, 1)), np.empty(max(k, 1))
+    if (lib or library()).tc_far_vertex_distances(len(v), v, len(t), t, _f64(n).reshape(-1, 3), _f64(d), k, h1, h2,
+                                                  t1, t2, s1, s2) < 0:
+        return None
+    return t1[:k], t2[:k], s1[:k], s2[:k]
 
 
 def surface_volume(verts, tris, lib=None):

@@ -132,3 +132,24 @@ TC_API int64_t tc_manifold_edge_pairs(int64_t nv, int64_t nt, const int64_t *tri
     }
     return n_pairs;
 }
+
+/* surfaces.far_vertex_distances after its edge pairs: for half-edge pairs (h1, h2) of
+ * triangles t1 = h1 / 3 and t2 = h2 / 3, s1 = the far vertex of t2 against t1's plane
+ * (n, d) and s2 the other way round; the dot products in einsum's order. */
+TC_API int32_t tc_far_vertex_distances(int64_t nv, const double *verts, int64_t nt, const int64_t *tris,
+                                       const double *n, const double *d, int64_t k, const int64_t *h1,
+                                       const int64_t *h2, int64_t *t1, int64_t *t2, double *s1, double *s2) {
+    if (!tc_check_tris(nv, nt, tris)) return TC_EINPUT;
+    for (int64_t q = 0; q < k; q++)
+        if (h1[q] < 0 || h1[q] >= 3 * nt || h2[q] < 0 || h2[q] >= 3 * nt) return TC_EINPUT;
+    for (int64_t q = 0; q < k; q++) {
+        int64_t a = h1[q] / 3, b = h2[q] / 3;
+        const double *f1 = verts + 3 * tris[3 * a + (h1[q] % 3 + 2) % 3];
+        const double *f2 = verts + 3 * tris[3 * b + (h2[q] % 3 + 2) % 3];
+        const double *na = n + 3 * a, *nb = n + 3 * b;
+        t1[q] = a; t2[q] = b;
+        s1[q] = ((na[0] * f2[0] + na[2] * f2[2]) + na[1] * f2[1]) + d[a]; /* einsum: 2 SIMD lanes */
+        s2[q] = ((nb[0] * f1[0] + nb[2] * f1[2]) + nb[1] * f1[1]) + d[b];
+    }
+    return 0;
+}
