@@ -4,6 +4,9 @@ from fractions import Fraction
 
 import numpy as np
 
+import pytest
+
+from tetra_convexify.core import native
 from tetra_convexify.core.geometry.convexity import beyond, cells_beyond, surface_violations
 
 
@@ -62,7 +65,56 @@ def test_delta_allowance_is_rigorous_and_only_allows():
             assert rational_front(*moved) > 0
 
 
-def test_cells_of_a_cube_exactly_convex_until_one_corner_moves_in_by_an_ulp():
+@pytest.fixture(params=["native", "numpy"])
+def kernel(request, monkeypatch):
+    """cells_beyond on the compiled float filter (native.cells_beyond) and on numpy."""
+    if request.param == "native" and native.kernel() != "native":
+        pytest.skip("the native library does not load here")
+    monkeypatch.setenv(native.ENV_KERNEL, request.param)
+    return request.param
+
+
+def _cube():
+    c = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float) + 0.1
+    quads = [(0, 4, 6, 2), (1, 3, 7, 5), (0, 1, 5, 4), (2, 6, 7, 3), (0, 2, 3, 1), (4, 5, 7, 6)]
+    return c, np.array([[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads])
+
+
+def test_cells_beyond_of_both_kernels_agree_on_dented_cubes(monkeypatch):
+    # 60 cubes, jittered, with corners moved in or out by a few ulps to 1e-6 (unsure pairs
+    # for the exact test among them), at four deltas: the same cells fail on both paths
+    if native.kernel() != "native":
+        pytest.skip("the native library does not load here")
+    rng = np.random.default_rng(5)
+    c, t = _cube()
+    verts, tris = [], []
+    for i in range(60):
+        # odd cubes jittered; even ones integer parallelepipeds (exactly planar slanted faces:
+        # pairs the float filter cannot decide)
+        if i % 2:
+            v = c * rng.uniform(0.5, 2.0) + rng.normal(size=3) * 10
+        else:
+            bits = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
+            v = bits @ np.array([[2.0, 1, 0], [0, 2, 1], [1, 0, 2]]) + rng.integers(-9, 9, 3)
+        k = int(rng.integers(0, 8))
+        v[k] += np.spacing(v[k]) * rng.integers(-4, 5) * rng.choice([1.0, 1e6, 1e9, 1e10])
+        verts.append(v)
+        tris.append(t + 8 * i)
+    verts, tris = np.concatenate(verts), np.concatenate(tris)
+    vo, to = np.arange(0, 8 * 60 + 1, 8), np.arange(0, 12 * 60 + 1, 12)
+    from tetra_convexify.core.geometry.tolerance import ORIENT_ERRBOUND
+    assert len(native.cells_beyond(verts, tris, vo, to, 0.0, ORIENT_ERRBOUND)[1]) > 20  # the exact test runs
+    for delta in (0.0, 1e-12, 1e-9, 1e-6):
+        got = {}
+        for k in ("native", "numpy"):
+            monkeypatch.setenv(native.ENV_KERNEL, k)
+            got[k] = cells_beyond(verts, tris, vo, to, delta)
+        assert np.array_equal(got["native"], got["numpy"]), delta
+        if delta == 0.0:
+            assert 5 < got["numpy"].sum() < 55
+
+
+def test_cells_of_a_cube_exactly_convex_until_one_corner_moves_in_by_an_ulp(kernel):
     c = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float) + 0.1
     quads = [(0, 4, 6, 2), (1, 3, 7, 5), (0, 1, 5, 4), (2, 6, 7, 3), (0, 2, 3, 1), (4, 5, 7, 6)]
     t = np.array([[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads])

@@ -24,6 +24,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from .. import native
 from ..graph import expand_ranges
 from .tolerance import ORIENT_ERRBOUND
 
@@ -97,7 +98,21 @@ def is_convex_exact(verts: np.ndarray, tris: np.ndarray, delta: float = 0.0) -> 
 
 def cells_beyond(verts, tris, vert_offsets, tri_offsets, delta: float = 0.0) -> np.ndarray:
     """(n,) per cell of a cell complex (``Convexification`` layout: tris index ``verts``,
-    cell c owning verts[vo[c]:vo[c+1]] and tris[to[c]:to[c+1]]) whether it fails the test."""
+    cell c owning verts[vo[c]:vo[c+1]] and tris[to[c]:to[c+1]]) whether it fails the test.
+    native.cells_beyond runs the same float filter (each cell stopping at its first pair in
+    front); the pairs it cannot decide get the exact test here."""
+    if native.kernel() == "native":
+        res = native.cells_beyond(verts, tris, vert_offsets, tri_offsets, delta, ORIENT_ERRBOUND)
+        if res is not None:
+            bad, ut, uv = res
+            cell = np.searchsorted(np.asarray(tri_offsets), ut, side="right") - 1
+            open_ = ~bad[cell]  # cells already failing need no exact test
+            ut, uv, cell = ut[open_], uv[open_], cell[open_]
+            if len(ut):
+                q = np.asarray(verts, np.float64)[np.asarray(tris)[ut]]
+                hit = beyond(q[:, 0], q[:, 1], q[:, 2], np.asarray(verts, np.float64)[uv], delta)
+                bad[cell[hit]] = True
+            return bad
     out = np.zeros(len(vert_offsets) - 1, dtype=bool)
     for tt, vv, cell in cell_tri_vertex_pairs(vert_offsets, tri_offsets):
         q = verts[tris[tt]]

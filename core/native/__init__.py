@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 9  # must equal TC_ABI in src/common.h
+ABI = 10  # must equal TC_ABI in src/common.h
 
 
 class NativeUnavailable(RuntimeError):
@@ -85,6 +85,9 @@ def _bind(lib):
     lib.tc_far_vertex_distances.restype = _i32
     lib.tc_far_vertex_distances.argtypes = [i64, _f64p, i64, i64p, _f64p, _f64p, i64, i64p, i64p, i64p, i64p,
                                             _f64p, _f64p]
+    lib.tc_cells_beyond.restype = i64
+    lib.tc_cells_beyond.argtypes = [i64, _f64p, i64, i64p, i64, i64p, i64p, ctypes.c_double, ctypes.c_double,
+                                    ctypes.c_double, ctypes.c_double, _i32, ctypes.c_double, _u8p, i64, i64p, i64p]
     lib.tc_union_convex.restype = _i32
     lib.tc_union_convex.argtypes = [i64, i64p, i64, _f64p, i64, i64p, i64, i64p, i64p, _f64p, _f64p, _u8p, i64,
                                     _f64p, ctypes.c_double, ctypes.c_double, _u8p]
@@ -366,6 +369,29 @@ def union_convex(rows, verts, tris, vo, to, n, d, usable, cut_planes, tol: float
                                           usable, len(cut_planes), cut_planes, float(tol), float(coplanar_cos), ok) < 0:
         return None
     return ok[:len(rows)].astype(bool)
+
+
+def cells_beyond(verts, tris, vo, to, delta: float, errbound: float, lib=None):
+    """(bad (c,) bool, unsure triangle indices, unsure vertex indices) of
+    geometry.convexity.cells_beyond's float filter: bad where a pair is decided in front,
+    the undecided pairs of the other cells left for the exact test; None as above."""
+    verts = _f64(verts).reshape(-1, 3)
+    tris = np.ascontiguousarray(tris, np.int64).reshape(-1, 3)
+    vo, to = np.ascontiguousarray(vo, np.int64), np.ascontiguousarray(to, np.int64)
+    nc = len(vo) - 1
+    bad = np.empty(max(nc, 1), np.uint8)
+    delta = float(delta)
+    consts = (2 * delta, 4 * delta ** 2, 8 * delta ** 3, 1 + 1e-12, int(delta != 0))
+    cap = 1024
+    while True:
+        ut, uv = np.empty(cap, np.int64), np.empty(cap, np.int64)
+        k = (lib or library()).tc_cells_beyond(len(verts), verts, len(tris), tris, nc, vo, to, *consts,
+                                               float(errbound), bad, cap, ut, uv)
+        if k < 0:
+            return None
+        if k <= cap:
+            return bad[:nc].astype(bool), ut[:k], uv[:k]
+        cap = int(k)
 
 
 def half_edges(ptr: np.ndarray, iface: np.ndarray, other: np.ndarray, is_src: np.ndarray) -> np.ndarray:

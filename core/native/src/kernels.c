@@ -7,6 +7,7 @@
  *   group_pairs.c   that relation among the boundary tets of a view's cyclic groups
  *   order_groups.c  the order of those groups' tets
  *   merging.c       the convexity test of merging two cells across a cut
+ *   convexity.c     the exact convexity test of every cell (float filter)
  *
  * Graph layout shared by the kernels (built once per sort graph, see core/native):
  *   ptr  (n+1) int32   half-edges of node u are he[ptr[u]] .. he[ptr[u+1]-1]
@@ -29,3 +30,4 @@ TC_API int32_t tc_abi_version(void) { return TC_ABI; }
 #include "group_pairs.c"
 #include "order_groups.c"
 #include "merging.c"
+#include "convexity.c"
