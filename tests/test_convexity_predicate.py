@@ -65,15 +65,6 @@ def test_delta_allowance_is_rigorous_and_only_allows():
             assert rational_front(*moved) > 0
 
 
-@pytest.fixture(params=["native", "numpy"])
-def kernel(request, monkeypatch):
-    """cells_beyond on the compiled float filter (native.cells_beyond) and on numpy."""
-    if request.param == "native" and native.kernel() != "native":
-        pytest.skip("the native library does not load here")
-    monkeypatch.setenv(native.ENV_KERNEL, request.param)
-    return request.param
-
-
 def _cube():
     c = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float) + 0.1
     quads = [(0, 4, 6, 2), (1, 3, 7, 5), (0, 1, 5, 4), (2, 6, 7, 3), (0, 2, 3, 1), (4, 5, 7, 6)]

@@ -93,15 +93,6 @@ def _order_as_one_group(mesh, rng, view):
     return seq, new, groups
 
 
-@pytest.fixture(params=["native", "numpy"])
-def kernel(request, monkeypatch):
-    """Run the test on the compiled order_groups (tc_order_groups) and on the numpy reference."""
-    if request.param == "native" and native.kernel() != "native":
-        pytest.skip("the native library does not load here")
-    monkeypatch.setenv(native.ENV_KERNEL, request.param)
-    return request.param
-
-
 def test_one_group_of_an_acyclic_grid_gets_an_exact_order(kernel):
     # a concave, disconnected part of a Kuhn grid: a regular triangulation has an order from
     # every view, so every subset of its tets has one too (occlusion is pairwise)

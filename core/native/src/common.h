@@ -48,4 +48,21 @@ static inline void tc_range(const double *n, const double *P, double off, double
     }
 }
 
+/* 1 when every vertex index of the triangles is in 0..nv-1 */
+static inline int tc_check_tris(int64_t nv, int64_t nt, const int64_t *tris) {
+    for (int64_t i = 0; i < 3 * nt; i++)
+        if (tris[i] < 0 || tris[i] >= nv) return 0;
+    return 1;
+}
+
+/* 1 when the cells' vertex and triangle ranges (vo, to: nc + 1 offsets) and the triangles'
+ * vertices are in range */
+static inline int tc_check_cells(int64_t nv, int64_t nt, const int64_t *tris, int64_t nc, const int64_t *vo,
+                                 const int64_t *to) {
+    for (int64_t c = 0; c < nc; c++)
+        if (vo[c] < 0 || vo[c + 1] > nv || vo[c] > vo[c + 1] || to[c] < 0 || to[c + 1] > nt || to[c] > to[c + 1])
+            return 0;
+    return tc_check_tris(nv, nt, tris);
+}
+
 #endif

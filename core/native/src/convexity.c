@@ -21,12 +21,7 @@ static inline double tc_norm_np(const double *x) { return sqrt((x[0] * x[0] + x[
 TC_API int64_t tc_cells_beyond(int64_t nv, const double *verts, int64_t nt, const int64_t *tris, int64_t nc,
                                const int64_t *vo, const int64_t *to, double k2, double k4, double k8, double scale,
                                int32_t use_r, double errbound, uint8_t *bad, int64_t cap, int64_t *ut, int64_t *uv) {
-    for (int64_t c = 0; c < nc; c++)
-        if (vo[c] < 0 || vo[c + 1] > nv || vo[c] > vo[c + 1] || to[c] < 0 || to[c + 1] > nt || to[c] > to[c + 1])
-            return TC_EINPUT;
-    for (int64_t t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++)
-            if (tris[3 * t + k] < 0 || tris[3 * t + k] >= nv) return TC_EINPUT;
+    if (!tc_check_cells(nv, nt, tris, nc, vo, to)) return TC_EINPUT;
     int64_t nu = 0;
     for (int64_t c = 0; c < nc; c++) {
         bad[c] = 0;

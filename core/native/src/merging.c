@@ -19,12 +19,7 @@ TC_API int32_t tc_union_convex(int64_t r, const int64_t *rows, int64_t nv, const
         const int64_t *row = rows + 3 * q;
         if (row[0] < 0 || row[0] >= nc || row[1] < 0 || row[1] >= nc || row[2] < 0 || row[2] >= ncut) return TC_EINPUT;
     }
-    for (int64_t c = 0; c < nc; c++)
-        if (vo[c] < 0 || vo[c + 1] > nv || vo[c] > vo[c + 1] || to[c] < 0 || to[c + 1] > nt || to[c] > to[c + 1])
-            return TC_EINPUT;
-    for (int64_t t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++)
-            if (tris[3 * t + k] < 0 || tris[3 * t + k] >= nv) return TC_EINPUT;
+    if (!tc_check_cells(nv, nt, tris, nc, vo, to)) return TC_EINPUT;
     for (int64_t q = 0; q < r; q++) {
         const int64_t *row = rows + 3 * q;
         const double *p = cut_planes + 4 * row[2];

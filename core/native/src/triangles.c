@@ -7,12 +7,6 @@
  * (x0 + x2) + x1), so results agree to the bit on this numpy and the convexification
  * takes the same decisions; elsewhere they differ by an ulp at most per term. */
 
-static int tc_check_tris(int64_t nv, int64_t nt, const int64_t *tris) {
-    for (int64_t i = 0; i < 3 * nt; i++)
-        if (tris[i] < 0 || tris[i] >= nv) return 0;
-    return 1;
-}
-
 /* numpy's pairwise_sum for doubles (loops_utils.h), stride 1 */
 static double tc_pairwise_sum(const double *a, int64_t n) {
     if (n < 8) {
