@@ -48,6 +48,12 @@ static inline void tc_range(const double *n, const double *P, double off, double
     }
 }
 
+/* a . b in the order numpy 1.26's einsum adds a 3-term dot product (two SIMD lanes), so
+ * kernels that decide like a numpy reference get the same bits */
+static inline double tc_dot_einsum(const double *a, const double *b) {
+    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1];
+}
+
 /* 1 when every vertex index of the triangles is in 0..nv-1 */
 static inline int tc_check_tris(int64_t nv, int64_t nt, const int64_t *tris) {
     for (int64_t i = 0; i < 3 * nt; i++)

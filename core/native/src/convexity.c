@@ -1,19 +1,11 @@
 /* The exact convexity test of a cell complex (geometry/convexity.py's cells_beyond is the
  * numpy reference): a cell fails when one of its vertices lies in front of one of its
  * triangles' planes by more than the allowance R of vertex moves up to delta. front and R
- * are evaluated with exactly numpy's operations in numpy's order (cross, einsum's 2-lane
- * dot, norms as ((x0 + x1) + x2)), so the float decisions are the same bits; the pairs the
- * error bound cannot decide are handed back for the exact rational test. A cell stops at
- * its first pair decided in front. */
+ * are evaluated with exactly numpy's operations in numpy's order (tc_cross is np.cross,
+ * tc_norm adds ((x0 + x1) + x2) as np.linalg.norm does, tc_dot_einsum), so the float
+ * decisions are the same bits; the pairs the error bound cannot decide are handed back
+ * for the exact rational test. A cell stops at its first pair decided in front. */
 #include "common.h"
-
-static inline void tc_cross_np(const double *a, const double *b, double *o) {
-    o[0] = a[1] * b[2] - a[2] * b[1];
-    o[1] = a[2] * b[0] - a[0] * b[2];
-    o[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static inline double tc_norm_np(const double *x) { return sqrt((x[0] * x[0] + x[1] * x[1]) + x[2] * x[2]); }
 
 /* k2 = 2 delta, k4 = 4 delta^2, k8 = 8 delta^3, scale = 1 + 1e-12 (Python's values), use_r:
  * delta > 0. bad (nc) receives 1 for a failing cell; unsure pairs (triangle, vertex) go to
@@ -31,18 +23,18 @@ TC_API int64_t tc_cells_beyond(int64_t nv, const double *verts, int64_t nt, cons
                 const double *p = verts + 3 * q;
                 double u[3], v[3], w[3], vxw[3];
                 tc_sub(a, p, u); tc_sub(b, p, v); tc_sub(cc, p, w);
-                tc_cross_np(v, w, vxw);
-                double front = -((u[0] * vxw[0] + u[2] * vxw[2]) + u[1] * vxw[1]);
+                tc_cross(v, w, vxw);
+                double front = -tc_dot_einsum(u, vxw);
                 double perm = fabs(u[0]) * (fabs(v[1] * w[2]) + fabs(v[2] * w[1]))
                               + fabs(u[1]) * (fabs(v[2] * w[0]) + fabs(v[0] * w[2]))
                               + fabs(u[2]) * (fabs(v[0] * w[1]) + fabs(v[1] * w[0]));
                 double err = errbound * perm, r = 0.0;
                 if (use_r) {
                     double wxu[3], uxv[3];
-                    tc_cross_np(w, u, wxu);
-                    tc_cross_np(u, v, uxv);
-                    double cr = (tc_norm_np(vxw) + tc_norm_np(wxu)) + tc_norm_np(uxv);
-                    double ln = (tc_norm_np(u) + tc_norm_np(v)) + tc_norm_np(w);
+                    tc_cross(w, u, wxu);
+                    tc_cross(u, v, uxv);
+                    double cr = (tc_norm(vxw) + tc_norm(wxu)) + tc_norm(uxv);
+                    double ln = (tc_norm(u) + tc_norm(v)) + tc_norm(w);
                     r = ((k2 * cr + k4 * ln) + k8) * scale;
                 }
                 if (front - err > r) { bad[c] = 1; break; }

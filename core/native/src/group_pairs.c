@@ -3,13 +3,14 @@
 
 /* ---------------------------------------------------------------- group pairs
  * The relation among the boundary tets of the cyclic groups of one view in one pass
- * (tet_pairs.pair_relation is the numpy reference): candidates come from a uniform grid
- * over the tets' projected bounding boxes (screen space), each pair once, and only pairs
- * that can follow each other along a ray with imaginary cells between them: the ray leaves
- * the front tet through one of its boundary faces that faces away from the viewer and
- * enters the back tet through one that faces the viewer. Tets that do not project (a
- * vertex at or behind the plane through the eye) or whose box covers much of the grid are
- * "wide": paired with every other tet. */
+ * (tet_pairs.pair_relation is the numpy reference). Only pairs that can follow each other
+ * along a ray with imaginary cells between them count: the ray leaves the front tet
+ * through one of its boundary faces that faces away from the viewer and enters the back
+ * tet through one that faces the viewer, so the projected box of one tet's away faces
+ * meets the box of the other's toward faces. A uniform grid over those boxes (screen
+ * space) gives each such pair once. Tets that do not project (a vertex at or behind the
+ * plane through the eye) or whose box covers much of the grid are "wide": paired with
+ * every tet whose boxes, or cone from the eye, meet theirs. */
 static void tc_facing(const double *A, uint8_t bmask, int persp, const double *v, int *away, int *toward) {
     *away = *toward = 0; /* bit l: local face l faces away / towards the viewer */
     for (int l = 0; l < 4; l++) {
@@ -44,63 +45,6 @@ static inline int32_t tc_cell(double x, double x0, double inv, int32_t G) {
     if (!(c >= 0)) return 0;
     if (c >= G) return G - 1;
     return (int32_t)c;
-}
-
-/* tc_share_rays with each tet's half done once: its points (relative to the eye in
- * perspective), the six axes of its edges, their validity and the tet's own range on each.
- * The same operations in the same order as tc_share_rays, so the same answers. */
-typedef struct { double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3]; uint8_t ok[6]; } tc_sat;
-
-static void tc_sat_init(tc_sat *S, const double *A, int persp, const double *v) {
-    if (persp) {
-        double ca[3] = {0, 0, 0};
-        for (int q = 0; q < 4; q++)
-            for (int c = 0; c < 3; c++) {
-                S->P[3 * q + c] = A[3 * q + c] - v[c];
-                ca[c] += S->P[3 * q + c] / 4;
-            }
-        double la = tc_norm(ca);
-        if (la < 1e-300) la = 1e-300;
-        for (int c = 0; c < 3; c++) S->cd[c] = ca[c] / la;
-    } else {
-        memcpy(S->P, A, sizeof(double) * 12);
-    }
-    for (int k = 0; k < 6; k++) {
-        double e[3];
-        tc_sub(S->P + 3 * tc_edge[k][1], S->P + 3 * tc_edge[k][0], e);
-        if (persp) tc_cross(S->P + 3 * tc_edge[k][0], e, S->n[k]);
-        else tc_cross(e, v, S->n[k]);
-        double ln = tc_norm(S->n[k]), sc = tc_absmax(e);
-        if (sc < 1e-300) sc = 1e-300;
-        double lim = 1e-12 * sc * (persp ? tc_norm(S->P + 3 * tc_edge[k][0]) + sc : 1.0);
-        S->ok[k] = ln > lim;
-        S->ln[k] = ln;
-        tc_range(S->n[k], S->P, 0.0, &S->lo[k], &S->hi[k]);
-    }
-}
-
-static int tc_share_rays_sat(const tc_sat *SA, const tc_sat *SB, int persp, double tol) {
-    if (persp) {
-        double w[3], fa, fb, x;
-        for (int c = 0; c < 3; c++) w[c] = SA->cd[c] + SB->cd[c];
-        tc_range(w, SA->P, 0.0, &fa, &x);
-        tc_range(w, SB->P, 0.0, &fb, &x);
-        if (!(fa > 0 && fb > 0)) return 1; /* too close to project: a superset */
-    }
-    for (int t = 0; t < 2; t++) {
-        const tc_sat *S = t ? SB : SA, *O = t ? SA : SB;
-        for (int k = 0; k < 6; k++) {
-            if (!S->ok[k]) continue;
-            double olo, ohi, tt = tol * S->ln[k];
-            tc_range(S->n[k], O->P, 0.0, &olo, &ohi);
-            double alo = t ? olo : S->lo[k], ahi = t ? ohi : S->hi[k];
-            double blo = t ? S->lo[k] : olo, bhi = t ? S->hi[k] : ohi;
-            int apart = persp ? ((ahi <= tt && blo >= -tt) || (bhi <= tt && alo >= -tt))
-                              : (ahi <= blo + tt || bhi <= alo + tt);
-            if (apart) return 0;
-        }
-    }
-    return 1;
 }
 
 /* a growing list of (i, j, code) rows */

@@ -5,10 +5,6 @@
  * first vertex in front (numpy tests every pair); dot products add up in einsum's order. */
 #include "common.h"
 
-static inline double tc_dot_einsum(const double *a, const double *b) {
-    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]; /* numpy 1.26 einsum: 2 SIMD lanes */
-}
-
 /* rows (r, 3): (a, b, cut id); cells are vertex ranges vo and triangle ranges to; n (t, 3),
  * d (t,) the triangle planes, usable (t,), cut_planes (c, 4). ok (r) receives 1 / 0. */
 TC_API int32_t tc_union_convex(int64_t r, const int64_t *rows, int64_t nv, const double *verts, int64_t nt,

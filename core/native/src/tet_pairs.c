@@ -7,47 +7,71 @@
  * which one is in front (the best of the 44 candidate separating planes: 4 faces of
  * each, and a plane through an edge of one parallel to an edge of the other). */
 
-static int tc_share_rays(const double *A, const double *B, int persp, const double *v, double tol) {
-    double RA[12], RB[12];
-    const double *PA = A, *PB = B;
+/* Whether a view ray passes through both tets, each tet's half of the test done once (the
+ * group pairs test every tet against many): its points (relative to the eye in
+ * perspective), the six axes of its edges, their validity and the tet's own range on each.
+ * Orthographic: no separating axis among the normals of the projected edges. Perspective:
+ * no separating plane through the eye and an edge, once both tets lie beyond a plane
+ * through the eye (else 1: a superset). */
+typedef struct { double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3]; uint8_t ok[6]; } tc_sat;
+
+static void tc_sat_init(tc_sat *S, const double *A, int persp, const double *v) {
     if (persp) {
-        double ca[3] = {0, 0, 0}, cb[3] = {0, 0, 0}, w[3];
+        double ca[3] = {0, 0, 0};
         for (int q = 0; q < 4; q++)
             for (int c = 0; c < 3; c++) {
-                RA[3 * q + c] = A[3 * q + c] - v[c];
-                RB[3 * q + c] = B[3 * q + c] - v[c];
-                ca[c] += RA[3 * q + c] / 4; cb[c] += RB[3 * q + c] / 4;
+                S->P[3 * q + c] = A[3 * q + c] - v[c];
+                ca[c] += S->P[3 * q + c] / 4;
             }
-        double la = tc_norm(ca), lb = tc_norm(cb);
+        double la = tc_norm(ca);
         if (la < 1e-300) la = 1e-300;
-        if (lb < 1e-300) lb = 1e-300;
-        for (int c = 0; c < 3; c++) w[c] = ca[c] / la + cb[c] / lb;
-        double fa, fb;
-        tc_range(w, RA, 0.0, &fa, &la);
-        tc_range(w, RB, 0.0, &fb, &lb);
+        for (int c = 0; c < 3; c++) S->cd[c] = ca[c] / la;
+    } else {
+        memcpy(S->P, A, sizeof(double) * 12);
+    }
+    for (int k = 0; k < 6; k++) {
+        double e[3];
+        tc_sub(S->P + 3 * tc_edge[k][1], S->P + 3 * tc_edge[k][0], e);
+        if (persp) tc_cross(S->P + 3 * tc_edge[k][0], e, S->n[k]);
+        else tc_cross(e, v, S->n[k]);
+        double ln = tc_norm(S->n[k]), sc = tc_absmax(e);
+        if (sc < 1e-300) sc = 1e-300;
+        double lim = 1e-12 * sc * (persp ? tc_norm(S->P + 3 * tc_edge[k][0]) + sc : 1.0);
+        S->ok[k] = ln > lim;
+        S->ln[k] = ln;
+        tc_range(S->n[k], S->P, 0.0, &S->lo[k], &S->hi[k]);
+    }
+}
+
+static int tc_share_rays_sat(const tc_sat *SA, const tc_sat *SB, int persp, double tol) {
+    if (persp) {
+        double w[3], fa, fb, x;
+        for (int c = 0; c < 3; c++) w[c] = SA->cd[c] + SB->cd[c];
+        tc_range(w, SA->P, 0.0, &fa, &x);
+        tc_range(w, SB->P, 0.0, &fb, &x);
         if (!(fa > 0 && fb > 0)) return 1; /* too close to project: a superset */
-        PA = RA; PB = RB;
     }
     for (int t = 0; t < 2; t++) {
-        const double *P = t ? PB : PA;
+        const tc_sat *S = t ? SB : SA, *O = t ? SA : SB;
         for (int k = 0; k < 6; k++) {
-            double e[3], n[3];
-            tc_sub(P + 3 * tc_edge[k][1], P + 3 * tc_edge[k][0], e);
-            if (persp) tc_cross(P + 3 * tc_edge[k][0], e, n);
-            else tc_cross(e, v, n);
-            double ln = tc_norm(n), sc = tc_absmax(e);
-            if (sc < 1e-300) sc = 1e-300;
-            double lim = 1e-12 * sc * (persp ? tc_norm(P + 3 * tc_edge[k][0]) + sc : 1.0);
-            if (!(ln > lim)) continue;
-            double alo, ahi, blo, bhi, tt = tol * ln;
-            tc_range(n, PA, 0.0, &alo, &ahi);
-            tc_range(n, PB, 0.0, &blo, &bhi);
+            if (!S->ok[k]) continue;
+            double olo, ohi, tt = tol * S->ln[k];
+            tc_range(S->n[k], O->P, 0.0, &olo, &ohi);
+            double alo = t ? olo : S->lo[k], ahi = t ? ohi : S->hi[k];
+            double blo = t ? S->lo[k] : olo, bhi = t ? S->hi[k] : ohi;
             int apart = persp ? ((ahi <= tt && blo >= -tt) || (bhi <= tt && alo >= -tt))
                               : (ahi <= blo + tt || bhi <= alo + tt);
             if (apart) return 0;
         }
     }
     return 1;
+}
+
+static int tc_share_rays(const double *A, const double *B, int persp, const double *v, double tol) {
+    tc_sat SA, SB;
+    tc_sat_init(&SA, A, persp, v);
+    tc_sat_init(&SB, B, persp, v);
+    return tc_share_rays_sat(&SA, &SB, persp, tol);
 }
 
 static int tc_front_of(const double *A, const double *B, int persp, const double *v, double tol) {

@@ -142,8 +142,8 @@ TC_API int32_t tc_far_vertex_distances(int64_t nv, const double *verts, int64_t 
         const double *f2 = verts + 3 * tris[3 * b + (h2[q] % 3 + 2) % 3];
         const double *na = n + 3 * a, *nb = n + 3 * b;
         t1[q] = a; t2[q] = b;
-        s1[q] = ((na[0] * f2[0] + na[2] * f2[2]) + na[1] * f2[1]) + d[a]; /* einsum: 2 SIMD lanes */
-        s2[q] = ((nb[0] * f1[0] + nb[2] * f1[2]) + nb[1] * f1[1]) + d[b];
+        s1[q] = tc_dot_einsum(na, f2) + d[a];
+        s2[q] = tc_dot_einsum(nb, f1) + d[b];
     }
     return 0;
 }
