@@ -45,8 +45,8 @@ class SortResult:
     levels: int = 0
     n_imaginary: int = 0
     kernel: str = "numpy"  # which path sorted: "native" (core/native) or "numpy"
-    # cyclic groups handed to ray-window resolution (group_resolve.py): their order depends
-    # on the eye's exact position, not only on the interface signs (reuse.py needs 0)
+    # cyclic groups of two or more tets reordered by tet_pairs.order_groups: their order
+    # depends on the eye's exact position, not only on the interface signs (reuse.py needs 0)
     resolved_groups: int = 0
 
     @property

@@ -203,8 +203,9 @@ def facing(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None, faces: bo
     return ((s < 0) & isb).any(axis=1), ((s > 0) & isb).any(axis=1)
 
 
-def face_boxes(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None):
-    """Projected boxes of each tet's away and toward boundary faces (the image plane of
+def face_boxes(X: np.ndarray, away: np.ndarray, toward: np.ndarray, eye=None, direction=None):
+    """Projected boxes of each tet's away and toward boundary faces (away, toward (g, 4):
+    ``facing(..., faces=True)``), on the image plane of
     native.group_pairs: perspective onto the plane across the mean direction from the eye).
     Returns (proj (g,) bool: the tet projects, every vertex in front of the eye; away box,
     toward box (g, 4): x lo, hi, y lo, hi, inflated by a 1e-9 of the boxes' span; empty
@@ -231,7 +232,6 @@ def face_boxes(X: np.ndarray, bmask: np.ndarray, eye=None, direction=None):
         proj = (d > 1e-9 * np.linalg.norm(R, axis=2)).all(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
             P = np.stack([(R @ u) / d, (R @ w) / d], axis=-1)
-    away, toward = facing(X, bmask, eye, direction, faces=True)
     proj &= np.isfinite(P).all(axis=(1, 2))
     use = proj & (away | toward).any(axis=1)
     span = float(np.ptp(P[use].reshape(-1, 2), axis=0).max()) if use.any() else 1.0
@@ -272,10 +272,11 @@ def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, lab
             same = label[i] == label[j]
             i, j = i[same], j[same]
         if bmask is not None:
-            away, toward = facing(X, bmask, eye, direction)
+            away_f, toward_f = facing(X, bmask, eye, direction, faces=True)
+            away, toward = away_f.any(axis=1), toward_f.any(axis=1)
             use = (away[i] & toward[j]) | (away[j] & toward[i])
             i, j = i[use], j[use]
-            proj, abox, tbox = face_boxes(X, bmask, eye, direction)  # a ray through both faces
+            proj, abox, tbox = face_boxes(X, away_f, toward_f, eye, direction)  # a ray through both faces
             meet = ((away[i] & toward[j] & _boxes_meet(abox[i], tbox[j]))
                     | (away[j] & toward[i] & _boxes_meet(abox[j], tbox[i])))
             keep = meet | ~(proj[i] & proj[j])
@@ -334,8 +335,8 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
     Along a ray, two tets of a group that follow each other either share a face (an
     interface of the graph, oriented by s (e,), mpvo.orient) or both have a boundary face
     (only imaginary cells lie between them): so those interfaces plus the pairwise
-    relation of the group's boundary tets order it (groups of up to ``max_group`` tets;
-    larger ones stay as they are). All groups of a view are done together (edges never
+    relation of the group's boundary tets order it (on the numpy path groups of up to
+    ``max_group`` tets, larger ones stay as they are; the compiled one has no limit). All groups of a view are done together (edges never
     join two groups). seq (n,): all nodes back to front, each group contiguous. Returns
     (seq, groups): the new order and the groups that still cycle (tet arrays, contiguous
     among the tets of seq). spans (g, 2), optional: each group's [start, end) in seq, when
