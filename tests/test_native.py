@@ -116,22 +116,14 @@ def test_native_scc_matches_numpy_and_brute_force(seed, monkeypatch):
     assert out["numpy"][1] == out["native"][1]  # the same Kahn levels of the condensation
 
 
-@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
-@pytest.mark.parametrize("seed", range(6))
-def test_sort_view_on_random_cyclic_graphs(seed):
-    # tc_sort_view against brute force: every node once, each strongly connected component
-    # of the oriented graph contiguous (the cyclic ones as groups), every edge between two
-    # components forward, and the level count = Kahn prefix + the longest path (in
-    # components) of the condensation of what was left
-    rng = np.random.default_rng(300 + seed)
-    n = int(rng.integers(5, 120))
-    e = int(rng.integers(n, 3 * n))
-    src = rng.integers(0, n, e).astype(np.int32)
-    dst = rng.integers(0, n, e).astype(np.int32)
-    keep = src != dst
-    src, dst = src[keep], dst[keep]
+def check_sort_view(n, src, dst, d):
+    """tc_sort_view against brute force on the graph src -> dst with interface signs d
+    (h = (0, 0, 0, 1): the sign is the plane's d): every node once, each strongly
+    connected component of the oriented graph contiguous (the cyclic ones as groups),
+    every edge between two components forward, and the level count = Kahn prefix + the
+    longest path (in components) of the condensation of what was left."""
     plane = np.zeros((len(src), 4))
-    plane[:, 3] = rng.choice([-1.0, 1.0, 1.0, 1.0, 0.0], len(src))  # h = (0, 0, 0, 1): the sign is d
+    plane[:, 3] = d
     owner = np.concatenate([src, dst])
     by = np.argsort(owner, kind="stable")
     ptr = np.zeros(n + 1, np.int32)
@@ -175,6 +167,47 @@ def test_sort_view_on_random_cyclic_graphs(seed):
             height[c] = 1 + max((height[x] for x in succ), default=0)
         kahn += max(height.values())
     assert levels == kahn
+    return left, len(spans)
+
+
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+@pytest.mark.parametrize("seed", range(6))
+def test_sort_view_on_random_cyclic_graphs(seed):
+    rng = np.random.default_rng(300 + seed)
+    n = int(rng.integers(5, 120))
+    e = int(rng.integers(n, 3 * n))
+    src = rng.integers(0, n, e).astype(np.int32)
+    dst = rng.integers(0, n, e).astype(np.int32)
+    keep = src != dst
+    src, dst = src[keep], dst[keep]
+    check_sort_view(n, src, dst, rng.choice([-1.0, 1.0, 1.0, 1.0, 0.0], len(src)))
+
+
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+@pytest.mark.parametrize("seed", range(10))
+def test_sort_view_peels_chains_behind_small_cycles(seed):
+    # the shape of a convexified mesh's stall: a DAG (edges from lower to higher rank)
+    # with a few small planted cycles, so that the queue stalls several times and most
+    # nodes left at a stall only wait behind a cycle; edges listed in random direction
+    rng = np.random.default_rng(500 + seed)
+    n = int(rng.integers(40, 160))
+    rank = rng.permutation(n)
+    e = int(rng.integers(n, 3 * n))
+    a, b = rng.integers(0, n, e), rng.integers(0, n, e)
+    keep = a != b
+    a, b = a[keep], b[keep]
+    lo, hi = np.where(rank[a] < rank[b], a, b), np.where(rank[a] < rank[b], b, a)
+    cyc = []
+    for _ in range(int(rng.integers(1, 6))):  # planted cycles of 2 to 5 nodes
+        c = rng.choice(n, int(rng.integers(2, 6)), replace=False)
+        cyc += list(zip(c, np.roll(c, -1)))
+    cyc = np.array(cyc)
+    lo, hi = np.r_[lo, cyc[:, 0]], np.r_[hi, cyc[:, 1]]
+    flip = rng.random(len(lo)) < 0.5  # stored either way round, the sign says which
+    src = np.where(flip, hi, lo).astype(np.int32)
+    dst = np.where(flip, lo, hi).astype(np.int32)
+    left, groups = check_sort_view(n, src, dst, np.where(flip, -1.0, 1.0))
+    assert left > 0 and groups >= 1
 
 
 @pytest.mark.parametrize("seed", range(6))

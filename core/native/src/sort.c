@@ -25,10 +25,12 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     if (n < 0 || m < 0 || n_tets < 0 || n_tets > n) return TC_EINPUT;
     *n_groups = 0; *n_levels = 0;
     if (n == 0) return 0;
-    (void)src; (void)dst; /* the half-edges carry the same adjacency */
-    int32_t *indeg = (int32_t *)malloc(sizeof(int32_t) * (size_t)n);
-    uint8_t *out = (uint8_t *)malloc((size_t)ptr[n] + 1); /* per half-edge: u behind the other */
-    if (!indeg || !out) { free(indeg); free(out); return TC_ENOMEM; }
+    /* indeg (n), q (n + 1: the queue, then the order), touched (one push per dropped
+     * in-degree at most: m <= ptr[n]) */
+    int32_t *ibuf = (int32_t *)malloc(sizeof(int32_t) * ((size_t)n * 3 + (size_t)ptr[n] + 1));
+    uint8_t *out = (uint8_t *)malloc((size_t)ptr[n] + 1); /* per half-edge: 1 successor, 2 predecessor */
+    if (!ibuf || !out) { free(ibuf); free(out); return TC_ENOMEM; }
+    int32_t *indeg = ibuf, *q = ibuf + n, *touched = ibuf + 2 * n + 1;
     const double h0 = h[0], h1 = h[1], h2 = h[2], h3 = h[3];
     /* orientation: one streaming pass over the planes */
     for (int32_t i = 0; i < m; i++) {
@@ -36,85 +38,182 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
         double d = p[0] * h0 + p[1] * h1 + p[2] * h2 + p[3] * h3;
         sgn[i] = (int8_t)((d > 0) - (d < 0));
     }
-    /* in-degrees node by node (sequential writes, no scattered increments), the sources
-     * as the first level of the queue, and each half-edge's direction in CSR order, so
-     * that the queue below reads it next to the half-edge instead of at its interface */
+    /* each half-edge's direction in CSR order (the queue reads it next to the half-edge
+     * instead of at its interface), in-degrees by interface, then the sources as the
+     * first level: flat loops, no branch on a row's length or an edge's direction */
+    for (int32_t k = 0, e = ptr[n]; k < e; k++) {
+        int32_t code = he[2 * k + 1];
+        int32_t sv = sgn[code >> 1], f = -(code & 1);
+        sv = (sv ^ f) - f; /* negated for the dst's half-edge */
+        out[k] = (uint8_t)((sv > 0) | ((sv < 0) << 1)); /* 1: successor, 2: predecessor */
+    }
+    memset(indeg, 0, sizeof(int32_t) * (size_t)n);
+    for (int32_t i = 0; i < m; i++) {
+        int32_t sv = sgn[i];
+        indeg[dst[i]] += sv > 0;
+        indeg[src[i]] += sv < 0;
+    }
     int32_t tail = 0;
     for (int32_t u = 0; u < n; u++) {
-        int32_t c = 0;
-        for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
-            int32_t code = he[2 * k + 1];
-            int8_t s = (code & 1) ? (int8_t)-sgn[code >> 1] : sgn[code >> 1];
-            c += s < 0; /* the neighbour is behind u */
-            out[k] = s > 0;
-        }
-        indeg[u] = c;
-        if (c == 0) seq[tail++] = u;
+        q[tail] = u;
+        tail += indeg[u] == 0;
     }
     /* Kahn with a FIFO queue: the queue is the order, and it is a concatenation of the
-     * levels (a node enters when its last predecessor, of the current level, leaves) */
-    int32_t head = 0, levels = 0;
+     * levels (a node enters when its last predecessor, of the current level, leaves).
+     * Branch-free inner loop: whether a half-edge is out, and whether its node becomes
+     * free, are data (about half of each), so branches on them mostly mispredict; q has
+     * one spare slot for the unconditional store. touched records nodes whose in-degree
+     * dropped without reaching 0: where a search starts when the queue stalls. */
+    int32_t head = 0, levels = 0, n_touched = 0;
     while (head < tail) {
         int32_t level_end = tail;
         levels++;
         for (; head < level_end; head++) {
-            int32_t u = seq[head];
+            int32_t u = q[head];
 #if defined(__GNUC__) || defined(__clang__)
             /* the wavefront jumps across memory: fetch the rows of nodes a few pops ahead */
-            if (head + 16 < tail) __builtin_prefetch(&ptr[seq[head + 16]]);
+            if (head + 16 < tail) __builtin_prefetch(&ptr[q[head + 16]]);
             if (head + 8 < tail) {
-                int32_t w = ptr[seq[head + 8]];
+                int32_t w = ptr[q[head + 8]];
                 __builtin_prefetch(&he[2 * w]);
                 __builtin_prefetch(&out[w]);
             }
 #endif
-            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++)
-                if (out[k] && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
+            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
+                int32_t v = he[2 * k], o = out[k] & 1, d = indeg[v] - o;
+                indeg[v] = d;
+                q[tail] = v;
+                tail += o & (d == 0);
+                touched[n_touched] = v;
+                n_touched += o & (d != 0);
+            }
         }
     }
     int32_t left = n - tail;
     if (left == 0) {
         *n_levels = levels;
-        free(indeg); free(out);
+        memcpy(seq, q, sizeof(int32_t) * (size_t)n);
+        free(ibuf); free(out);
         tc_tets_of(seq, n, n_tets, order);
         return 0;
     }
-    /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and every
-     * successor of such a node is left too. Their strongly connected components, in
-     * topological order, finish the order; each cyclic one is emitted contiguously. */
+    /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and most of them
+     * only wait behind a few small ones. Rather than walk all of them with Tarjan, peel:
+     * walk back from a node the queue touched to a node c on a cycle, then run Tarjan on
+     * the reverse graph from c. It completes the components of c's ancestors sources
+     * first, a topological order, so each is emitted as it completes and its successors'
+     * in-degrees drop; the queue, cheaper per node, goes on from the nodes that became
+     * free, and the next stall starts the next search. (Tarjan on all the nodes left,
+     * the previous method, was 1.5 to 2 times slower on the demo gears.) */
     int32_t *buf = (int32_t *)malloc(sizeof(int32_t) * (size_t)n * 8);
-    if (!buf) { free(indeg); free(out); return TC_ENOMEM; }
-    int32_t *comp = buf, *index = buf + n, *low = buf + 2 * n, *stack = buf + 3 * n;
-    int32_t *cn = buf + 4 * n, *ce = buf + 5 * n, *hmax = buf + 6 * n, *height = buf + 7 * n;
-    int32_t *roots = indeg; /* reuse: the nodes left, in index order */
-    int32_t n_roots = 0;
-    for (int32_t u = 0; u < n; u++)
-        if (indeg[u] > 0) roots[n_roots++] = u;
-    tc_graph g = {ptr, he, sgn, 2, out};
-    int32_t k = tc_tarjan(&g, n, roots, n_roots, comp, index, low, stack, cn, ce, hmax, height);
-    /* counting sort of the left nodes by reversed completion order (= topological) */
-    int32_t *start = index; /* k + 1 <= n entries */
-    memset(start, 0, sizeof(int32_t) * (size_t)(k + 1));
-    for (int32_t r = 0; r < n_roots; r++) start[k - comp[roots[r]]]++;
-    for (int32_t c = 0, s = 0; c <= k; c++) { int32_t t = start[c]; start[c] = s; s += t; }
-    /* start[c+1] is now the offset of topological component c; fill seq after tail */
-    int32_t ng = 0, maxlev = 0;
-    for (int32_t r = 0; r < n_roots; r++) {
-        int32_t u = roots[r], c = k - 1 - comp[u];
-        seq[tail + start[c + 1]++] = u;
+    if (!buf) { free(ibuf); free(out); return TC_ENOMEM; }
+    int32_t *index = buf, *low = buf + n, *stack = buf + 2 * n, *cn = buf + 3 * n, *ce = buf + 4 * n;
+    /* st[2v]: v's in-degree, EMITTED once a search emitted v; st[2v+1]: the longest path
+     * (in components) to v from the first stall's nodes (the prefix counts -1). Side by
+     * side, the queue's update of both is one memory access. A node is emitted (in q)
+     * when its in-degree is EMITTED, or 0 and no search holds it (index -1). */
+    int32_t *st = buf + 5 * n, *mark = buf + 7 * n;
+    const int32_t EMITTED = INT32_MAX / 2, IS_EMITTED = INT32_MAX / 4; /* the queue still decrements it */
+    for (int32_t u = 0; u < n; u++) { index[u] = -1; mark[u] = 0; st[2 * u] = indeg[u]; st[2 * u + 1] = indeg[u] ? 0 : -1; }
+    int32_t ng = 0, maxlev = 0, next_index = 0, cursor = 0, t_head = 0, n_walks = 0;
+#define TC_EMITTED(v) (st[2 * (v)] >= IS_EMITTED || (st[2 * (v)] == 0 && index[v] < 0))
+    while (tail < n) {
+        /* the oldest touched node not yet emitted: nearest the stalled front */
+        int32_t root = -1;
+        while (t_head < n_touched && root < 0) { int32_t v = touched[t_head++]; if (!TC_EMITTED(v) && index[v] < 0) root = v; }
+        while (root < 0) { if (!TC_EMITTED(cursor) && index[cursor] < 0) root = cursor; cursor++; }
+        /* walk back along predecessors not emitted (every such node has one: the queue is
+         * empty) until a node repeats: it is on a cycle, with fewer ancestors than root */
+        {
+            int32_t stamp = ++n_walks, v = root;
+            while (mark[v] != stamp) {
+                mark[v] = stamp;
+                int32_t w = -1;
+                for (int32_t k = ptr[v], e = ptr[v + 1]; k < e && w < 0; k++)
+                    if ((out[k] & 2) && !TC_EMITTED(he[2 * k])) w = he[2 * k];
+                if (w < 0) break; /* cannot happen; stop at v */
+                v = w;
+            }
+            root = v;
+        }
+        /* Tarjan on the reverse graph (edges to predecessors not emitted) from root */
+        int32_t depth = 0, sp = 0;
+        cn[0] = root; ce[0] = ptr[root];
+        index[root] = low[root] = next_index++;
+        stack[sp++] = root;
+        while (depth >= 0) {
+            int32_t u = cn[depth], kk = ce[depth], end = ptr[u + 1], descended = 0;
+            for (; kk < end; kk++) {
+                if (!(out[kk] & 2)) continue; /* not a predecessor */
+                int32_t v = he[2 * kk];
+                if (TC_EMITTED(v)) { if (st[2 * v + 1] + 1 > st[2 * u + 1]) st[2 * u + 1] = st[2 * v + 1] + 1; continue; }
+                if (index[v] < 0) {
+                    ce[depth] = kk + 1;
+                    depth++;
+                    cn[depth] = v; ce[depth] = ptr[v];
+                    index[v] = low[v] = next_index++;
+                    stack[sp++] = v;
+                    descended = 1;
+                    break;
+                }
+                if (index[v] < low[u]) low[u] = index[v]; /* on the stack: the same component */
+            }
+            if (descended) continue;
+            if (low[u] == index[u]) { /* u roots a component: emit it, tell its successors */
+                int32_t lo = sp, L = 0;
+                do { lo--; if (st[2 * stack[lo] + 1] > L) L = st[2 * stack[lo] + 1]; } while (stack[lo] != u);
+                if (sp - lo > 1) { group_ptr[2 * ng] = tail; group_ptr[2 * ng + 1] = tail + (sp - lo); ng++; }
+                for (int32_t i = lo; i < sp; i++) {
+                    int32_t w = stack[i];
+                    st[2 * w] = EMITTED; st[2 * w + 1] = L; q[tail++] = w;
+                }
+                if (L > maxlev) maxlev = L;
+                for (int32_t i = lo; i < sp; i++) {
+                    int32_t w = stack[i];
+                    for (int32_t k = ptr[w], e = ptr[w + 1]; k < e; k++) {
+                        if (!(out[k] & 1)) continue;
+                        int32_t v = he[2 * k];
+                        if (st[2 * v] >= IS_EMITTED) continue;
+                        if (st[2 * v + 1] < L + 1) st[2 * v + 1] = L + 1;
+                        if (--st[2 * v] == 0 && index[v] < 0) q[tail++] = v;
+                    }
+                }
+                sp = lo;
+            }
+            depth--;
+            if (depth >= 0) {
+                int32_t p = cn[depth];
+                if (st[2 * u] >= IS_EMITTED) { if (st[2 * u + 1] + 1 > st[2 * p + 1]) st[2 * p + 1] = st[2 * u + 1] + 1; }
+                else if (low[u] < low[p]) low[p] = low[u];
+            }
+        }
+        /* the queue again, from the nodes the search freed (branch-free as above); the
+         * nodes the search emitted sit in q too, already told: skipped, and their
+         * in-degree, EMITTED, never reaches 0 again */
+        for (; head < tail; head++) {
+            int32_t u = q[head];
+            if (st[2 * u]) continue;
+            int32_t lu = st[2 * u + 1] + 1;
+            if (lu > maxlev + 1) maxlev = lu - 1;
+            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
+                int32_t v = he[2 * k], o = out[k] & 1;
+                int32_t *sv = st + 2 * (size_t)v;
+                int32_t d = sv[0] - o, lv = sv[1];
+                sv[0] = d;
+                sv[1] = (o & (lv < lu)) ? lu : lv;
+                q[tail] = v;
+                tail += o & (d == 0);
+                touched[n_touched] = v;
+                n_touched += o & (d != 0);
+            }
+        }
     }
-    /* start[c+1] is the end of component c; the longest path of the condensation is the
-     * greatest height */
-    for (int32_t c = 0, lo = 0; c < k; c++) {
-        int32_t hi = start[c + 1];
-        if (hi - lo > 1) { group_ptr[2 * ng] = tail + lo; group_ptr[2 * ng + 1] = tail + hi; ng++; }
-        if (height[k - 1 - c] > maxlev) maxlev = height[k - 1 - c];
-        lo = hi;
-    }
+#undef TC_EMITTED
     *n_groups = ng;
-    *n_levels = levels + maxlev;
+    *n_levels = levels + maxlev + 1;
+    memcpy(seq, q, sizeof(int32_t) * (size_t)n);
     free(buf);
-    free(indeg);
+    free(ibuf);
     free(out);
     tc_tets_of(seq, n, n_tets, order);
     return left;
