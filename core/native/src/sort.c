@@ -25,12 +25,10 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     if (n < 0 || m < 0 || n_tets < 0 || n_tets > n) return TC_EINPUT;
     *n_groups = 0; *n_levels = 0;
     if (n == 0) return 0;
-    /* indeg (n), q (n + 1: the queue, then the order), touched (one push per dropped
-     * in-degree at most: m <= ptr[n]) */
-    int32_t *ibuf = (int32_t *)malloc(sizeof(int32_t) * ((size_t)n * 3 + (size_t)ptr[n] + 1));
+    (void)src; (void)dst; /* the half-edges carry the same adjacency */
+    int32_t *indeg = (int32_t *)malloc(sizeof(int32_t) * (size_t)n);
     uint8_t *out = (uint8_t *)malloc((size_t)ptr[n] + 1); /* per half-edge: 1 successor, 2 predecessor */
-    if (!ibuf || !out) { free(ibuf); free(out); return TC_ENOMEM; }
-    int32_t *indeg = ibuf, *q = ibuf + n, *touched = ibuf + 2 * n + 1;
+    if (!indeg || !out) { free(indeg); free(out); return TC_ENOMEM; }
     const double h0 = h[0], h1 = h[1], h2 = h[2], h3 = h[3];
     /* orientation: one streaming pass over the planes */
     for (int32_t i = 0; i < m; i++) {
@@ -38,89 +36,77 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
         double d = p[0] * h0 + p[1] * h1 + p[2] * h2 + p[3] * h3;
         sgn[i] = (int8_t)((d > 0) - (d < 0));
     }
-    /* each half-edge's direction in CSR order (the queue reads it next to the half-edge
-     * instead of at its interface), in-degrees by interface, then the sources as the
-     * first level: flat loops, no branch on a row's length or an edge's direction */
-    for (int32_t k = 0, e = ptr[n]; k < e; k++) {
-        int32_t code = he[2 * k + 1];
-        int32_t sv = sgn[code >> 1], f = -(code & 1);
-        sv = (sv ^ f) - f; /* negated for the dst's half-edge */
-        out[k] = (uint8_t)((sv > 0) | ((sv < 0) << 1)); /* 1: successor, 2: predecessor */
-    }
-    memset(indeg, 0, sizeof(int32_t) * (size_t)n);
-    for (int32_t i = 0; i < m; i++) {
-        int32_t sv = sgn[i];
-        indeg[dst[i]] += sv > 0;
-        indeg[src[i]] += sv < 0;
-    }
+    /* in-degrees node by node (sequential writes, no scattered increments), the sources
+     * as the first level of the queue, and each half-edge's direction in CSR order, so
+     * that the queue below reads it next to the half-edge instead of at its interface */
     int32_t tail = 0;
     for (int32_t u = 0; u < n; u++) {
-        q[tail] = u;
-        tail += indeg[u] == 0;
+        int32_t c = 0;
+        for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
+            int32_t code = he[2 * k + 1];
+            int8_t s = (code & 1) ? (int8_t)-sgn[code >> 1] : sgn[code >> 1];
+            c += s < 0; /* the neighbour is behind u */
+            out[k] = (uint8_t)((s > 0) | ((s < 0) << 1)); /* 1: successor, 2: predecessor */
+        }
+        indeg[u] = c;
+        if (c == 0) seq[tail++] = u;
     }
     /* Kahn with a FIFO queue: the queue is the order, and it is a concatenation of the
-     * levels (a node enters when its last predecessor, of the current level, leaves).
-     * Branch-free inner loop: whether a half-edge is out, and whether its node becomes
-     * free, are data (about half of each), so branches on them mostly mispredict; q has
-     * one spare slot for the unconditional store. touched records nodes whose in-degree
-     * dropped without reaching 0: where a search starts when the queue stalls. */
-    int32_t head = 0, levels = 0, n_touched = 0;
+     * levels (a node enters when its last predecessor, of the current level, leaves) */
+    int32_t head = 0, levels = 0;
     while (head < tail) {
         int32_t level_end = tail;
         levels++;
         for (; head < level_end; head++) {
-            int32_t u = q[head];
+            int32_t u = seq[head];
 #if defined(__GNUC__) || defined(__clang__)
             /* the wavefront jumps across memory: fetch the rows of nodes a few pops ahead */
-            if (head + 16 < tail) __builtin_prefetch(&ptr[q[head + 16]]);
+            if (head + 16 < tail) __builtin_prefetch(&ptr[seq[head + 16]]);
             if (head + 8 < tail) {
-                int32_t w = ptr[q[head + 8]];
+                int32_t w = ptr[seq[head + 8]];
                 __builtin_prefetch(&he[2 * w]);
                 __builtin_prefetch(&out[w]);
             }
 #endif
-            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
-                int32_t v = he[2 * k], o = out[k] & 1, d = indeg[v] - o;
-                indeg[v] = d;
-                q[tail] = v;
-                tail += o & (d == 0);
-                touched[n_touched] = v;
-                n_touched += o & (d != 0);
-            }
+            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++)
+                if ((out[k] & 1) && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
         }
     }
     int32_t left = n - tail;
     if (left == 0) {
         *n_levels = levels;
-        memcpy(seq, q, sizeof(int32_t) * (size_t)n);
-        free(ibuf); free(out);
+        free(indeg); free(out);
         tc_tets_of(seq, n, n_tets, order);
         return 0;
     }
     /* Stalled: the nodes left (in-degree > 0) are on or behind cycles, and most of them
      * only wait behind a few small ones. Rather than walk all of them with Tarjan, peel:
-     * walk back from a node the queue touched to a node c on a cycle, then run Tarjan on
-     * the reverse graph from c. It completes the components of c's ancestors sources
+     * walk back from the first node not emitted to a node c on a cycle, then run Tarjan
+     * on the reverse graph from c. It completes the components of c's ancestors sources
      * first, a topological order, so each is emitted as it completes and its successors'
      * in-degrees drop; the queue, cheaper per node, goes on from the nodes that became
      * free, and the next stall starts the next search. (Tarjan on all the nodes left,
-     * the previous method, was 1.5 to 2 times slower on the demo gears.) */
-    int32_t *buf = (int32_t *)malloc(sizeof(int32_t) * (size_t)n * 8);
-    if (!buf) { free(ibuf); free(out); return TC_ENOMEM; }
+     * the previous method, took about 1.2 to 1.4 times as long on the demo gears and an
+     * unstructured channel cylinder: bench/sort.py.) The queue before the stall is the
+     * plain one: its branches cost less than the extra loads of a branch-free loop on
+     * large meshes. */
+    int32_t *buf = (int32_t *)malloc(sizeof(int32_t) * ((size_t)n * 9 + 1));
+    if (!buf) { free(indeg); free(out); return TC_ENOMEM; }
     int32_t *index = buf, *low = buf + n, *stack = buf + 2 * n, *cn = buf + 3 * n, *ce = buf + 4 * n;
     /* st[2v]: v's in-degree, EMITTED once a search emitted v; st[2v+1]: the longest path
      * (in components) to v from the first stall's nodes (the prefix counts -1). Side by
      * side, the queue's update of both is one memory access. A node is emitted (in q)
      * when its in-degree is EMITTED, or 0 and no search holds it (index -1). */
-    int32_t *st = buf + 5 * n, *mark = buf + 7 * n;
+    int32_t *st = buf + 5 * n, *mark = buf + 7 * n, *q = buf + 8 * n;
+    /* q (n + 1): the order from here on, with a spare slot for the branch-free queue's
+     * unconditional store */
+    memcpy(q, seq, sizeof(int32_t) * (size_t)tail);
     const int32_t EMITTED = INT32_MAX / 2, IS_EMITTED = INT32_MAX / 4; /* the queue still decrements it */
     for (int32_t u = 0; u < n; u++) { index[u] = -1; mark[u] = 0; st[2 * u] = indeg[u]; st[2 * u + 1] = indeg[u] ? 0 : -1; }
-    int32_t ng = 0, maxlev = 0, next_index = 0, cursor = 0, t_head = 0, n_walks = 0;
+    int32_t ng = 0, maxlev = 0, next_index = 0, cursor = 0, n_walks = 0;
 #define TC_EMITTED(v) (st[2 * (v)] >= IS_EMITTED || (st[2 * (v)] == 0 && index[v] < 0))
     while (tail < n) {
-        /* the oldest touched node not yet emitted: nearest the stalled front */
         int32_t root = -1;
-        while (t_head < n_touched && root < 0) { int32_t v = touched[t_head++]; if (!TC_EMITTED(v) && index[v] < 0) root = v; }
         while (root < 0) { if (!TC_EMITTED(cursor) && index[cursor] < 0) root = cursor; cursor++; }
         /* walk back along predecessors not emitted (every such node has one: the queue is
          * empty) until a node repeats: it is on a cycle, with fewer ancestors than root */
@@ -187,9 +173,11 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
                 else if (low[u] < low[p]) low[p] = low[u];
             }
         }
-        /* the queue again, from the nodes the search freed (branch-free as above); the
-         * nodes the search emitted sit in q too, already told: skipped, and their
-         * in-degree, EMITTED, never reaches 0 again */
+        /* the queue again, from the nodes the search freed. Branch-free: whether a
+         * half-edge is out and whether its node becomes free are data here (about half
+         * of each), and the rows are small and in cache. The nodes the search emitted sit
+         * in q too, already told: skipped, and their in-degree, EMITTED, never reaches 0
+         * again. */
         for (; head < tail; head++) {
             int32_t u = q[head];
             if (st[2 * u]) continue;
@@ -203,8 +191,6 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
                 sv[1] = (o & (lv < lu)) ? lu : lv;
                 q[tail] = v;
                 tail += o & (d == 0);
-                touched[n_touched] = v;
-                n_touched += o & (d != 0);
             }
         }
     }
@@ -213,7 +199,7 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
     *n_levels = levels + maxlev + 1;
     memcpy(seq, q, sizeof(int32_t) * (size_t)n);
     free(buf);
-    free(ibuf);
+    free(indeg);
     free(out);
     tc_tets_of(seq, n, n_tets, order);
     return left;
