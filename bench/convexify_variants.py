@@ -1,7 +1,8 @@
 """Cutting-heuristic variants side by side, in one run: imaginary cells, faces per cell,
 seconds and the checker's problems per mesh x k x variant. The SPX proxy
 (``make_channel_cylinder``: a float32 cylinder with internal channels, like the paper's
-SPX mesh) is the default mesh.
+SPX mesh) is the default mesh; ``spx_like`` is an unstructured one made by gmsh
+(bench/make_spx_like.py), whose curved walls are far harder to convexify.
 
     .venv/bin/python bench/convexify_variants.py [--meshes proxy,gears,fea_bracket_kiefer,comb]
         [--ks 1,5,10,20] [--variants paper,ours,look2] [--check]
@@ -34,6 +35,9 @@ def load(name):
     if name == "proxy_small":
         from tetra_convexify.sample_scenes.gen_channels import make_channel_cylinder
         return make_channel_cylinder(3, channels=6)
+    if name == "spx_like":  # the unstructured gmsh channel cylinder (bench/make_spx_like.py)
+        from tetra_convexify.core.mesh.readers import read_mesh
+        return read_mesh(Path(__file__).resolve().parent / "data" / "spx_like_gmsh.off")
     if name == "gears":
         from tetra_convexify.sample_scenes.generators import make_gears
         return make_gears(size=2)

@@ -151,12 +151,18 @@ def tunnel_case(target: int, conv_kind: str):
 
 
 def sample_case(spec: str):
-    """``name:size`` of a sample (or ``proxy:size``, the SPX-like channel cylinder),
-    convexified at k = 20, seed 0: meshes with many imaginary cells and cyclic groups."""
+    """``name:size`` of a sample (or ``proxy:size``, the SPX-like channel cylinder;
+    ``spx_like``, the unstructured gmsh one of bench/make_spx_like.py; or a mesh file's
+    path), convexified at k = 20, seed 0: meshes with many imaginary cells and cyclic
+    groups."""
     from tetra_convexify.core.convexify.cutting import convexify
 
     name, _, size = spec.partition(":")
-    if name == "proxy":
+    if name == "spx_like" or Path(name).suffix in (".off", ".vtu", ".vtk"):
+        from tetra_convexify.core.mesh.readers import read_mesh
+
+        mesh = read_mesh(ROOT / "bench" / "data" / "spx_like_gmsh.off" if name == "spx_like" else Path(name))
+    elif name == "proxy":
         from tetra_convexify.sample_scenes.gen_channels import make_channel_cylinder
 
         mesh = make_channel_cylinder(size=int(size or 4))
@@ -207,7 +213,7 @@ def main(argv=None):
     ap.add_argument("--conv", choices=("hand", "convexify", "both"), default="hand",
                     help="imaginary cells: exact voxel boxes built by hand, core.convexify, or both")
     ap.add_argument("--samples", nargs="*", default=[], metavar="NAME:SIZE",
-                    help="also samples convexified at k = 20 (e.g. gears:2, proxy:4): many imaginary cells, "
+                    help="also samples convexified at k = 20 (e.g. gears:2, proxy:4, spx_like, a mesh file): many imaginary cells, "
                          "cyclic groups ordered in the exact sort")
     args = ap.parse_args(argv)
     if native.kernel() != "native":
@@ -225,7 +231,7 @@ def main(argv=None):
     print("-" * len(head))
     kinds = ("hand", "convexify") if args.conv == "both" else (args.conv,)
     cases = [(kind, lambda n=n, kind=kind: tunnel_case(n, kind)) for n in sizes for kind in kinds]
-    cases += [(spec.split(":")[0], lambda spec=spec: sample_case(spec)) for spec in args.samples]
+    cases += [(Path(spec.split(":")[0]).stem[:9], lambda spec=spec: sample_case(spec)) for spec in args.samples]
     for kind, make in cases:
         mesh, graph, build, med, lv = bench_one(*make(), n_views, args.repeat)
         cell = lambda k: f"{med[k] * 1e3:6.1f}ms {mesh.n_tets / med[k] / 1e6:5.1f}"  # noqa: E731
