@@ -171,6 +171,45 @@ def check_sort_view(n, src, dst, d):
 
 
 @pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+def test_a_graphs_view_kernel_serves_many_views_and_refuses_tables_that_do_not_match():
+    """The kernel bound once per graph (its addresses taken once): every view gets outputs
+    of its own (an order kept from one view is not overwritten by the next), each equal
+    to a kernel made for that view alone; the groups step equals the one-call wrapper; and
+    tables that do not match (a short plane array, a cut ptr) raise instead of reading past
+    an array."""
+    from tetra_convexify.core.visibility.sortgraph import native_kernel, native_tables
+    from tetra_convexify.core.visibility.tet_pairs import _pair_inputs
+
+    mesh, g = sample_graph("gears")
+    k = native_kernel(g)
+    assert native_kernel(g) is k
+    ptr, he = native_tables(g)
+    rng = np.random.default_rng(5)
+    hs = [np.r_[rng.normal(size=3), float(i % 2)] for i in range(6)]
+    kept = [k.sort(h) for h in hs]
+    pts, tol, bmask, tets = _pair_inputs(g, mesh)
+    for h, out in zip(hs, kept):
+        fresh = native.ViewKernel(g.n_nodes, ptr, he.copy(), g.src, g.dst, g.plane.copy(), g.n_tets).sort(h)
+        for a, b in zip(out, fresh):
+            assert np.array_equal(a, b)
+        seq, spans, _, _, sgn, _ = out
+        if len(spans):
+            view = h[:3] if h[3] else None
+            direction = None if h[3] else -h[:3] / np.linalg.norm(h[:3])
+            got = k.order_groups(sgn, seq, spans, tets, pts, bmask, view, direction, tol)
+            ref = native.order_groups(g.n_nodes, g.n_tets, ptr, he, sgn, seq, spans, tets, pts, bmask, view, direction,
+                                      tol)
+            assert np.array_equal(got[0], ref[0]) and len(got[1]) == len(ref[1])
+    assert any(len(out[1]) for out in kept)  # the gears cycle in some of these views
+    with pytest.raises(ValueError, match="do not match"):
+        native.ViewKernel(g.n_nodes, ptr, he, g.src, g.dst, g.plane[:-1], g.n_tets)
+    with pytest.raises(ValueError, match="do not match"):
+        native.ViewKernel(g.n_nodes - 1, ptr[:-1], he, g.src, g.dst, g.plane, g.n_tets)
+    with pytest.raises(ValueError, match="do not match"):
+        k.order_groups(kept[0][4], kept[0][0], kept[0][1], tets[:-1], pts, bmask, None, [0, 0, 1.0], tol)
+
+
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
 @pytest.mark.parametrize("seed", range(6))
 def test_sort_view_on_random_cyclic_graphs(seed):
     rng = np.random.default_rng(300 + seed)

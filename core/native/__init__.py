@@ -96,6 +96,16 @@ def _bind(lib):
     lib.tc_sort_view.restype = _i32
     lib.tc_sort_view.argtypes = [_i32, _i32, _i32p, _i32p, _i32p, _i32p, _f64p, _f64p, _i8p,
                                  _i32p, _i32p, _i32ref, _i32ref, _i32, ctypes.c_void_p]
+    # the same two kernels taking plain addresses, for ViewKernel (which checked the arrays
+    # once): new function objects on the same entry points, the checked bindings unchanged
+    vp = ctypes.c_void_p
+
+    def by_address(f, restype, *argtypes):
+        return ctypes.CFUNCTYPE(restype, *argtypes)(ctypes.cast(f, vp).value)
+
+    lib.tc_sort_view_addr = by_address(lib.tc_sort_view, _i32, _i32, _i32, *[vp] * 11, _i32, vp)
+    lib.tc_order_groups_addr = by_address(lib.tc_order_groups, _i32, _i32, _i32, vp, vp, vp, vp, _i32, vp, vp, vp, vp,
+                                          _i32, vp, ctypes.c_double, vp, vp)
 
 
 def _load() -> dict:
@@ -175,32 +185,98 @@ def scc(n: int, ptr: np.ndarray, adj: np.ndarray, lib=None):
     return labels, level[:k]
 
 
+class ViewKernel:
+    """One graph's per-view kernels (tc_sort_view, then tc_order_groups on the groups it
+    leaves) with the graph's arrays checked and their addresses taken once. Per view only
+    the viewer and the outputs cross into C: on a 12k-tet mesh converting some twenty
+    arrays per call through ctypes' ndpointer cost about a quarter of the sort.
+
+    n nodes (tets 0..n_tets-1), ptr (n+1,) int32, he (2e, 2) int32 (other, iface*2 +
+    is_dst), src/dst (e,) int32, plane (e, 4) float64. Arrays of another dtype or layout
+    are converted (and kept) here, so every address stays valid while the kernel lives."""
+
+    def __init__(self, n: int, ptr, he, src, dst, plane, n_tets: int = 0, lib=None):
+        self.lib = lib or library()
+        if self.lib is None:
+            raise NativeUnavailable("the native library is not loaded")
+        ptr, he = _c32(ptr), _c32(he).reshape(-1)
+        self.n, self.n_tets = int(n), int(n_tets)
+        self.e = len(he) // 4 if src is None else len(src)  # src None: a kernel for order_groups only
+        if src is None:
+            src = dst = np.zeros(0, np.int32)
+            plane = np.zeros(0)
+        src, dst, plane = _c32(src), _c32(dst), _f64(plane).reshape(-1)
+        if len(ptr) != self.n + 1 or len(he) != 2 * int(ptr[-1]) or len(he) > 4 * self.e or (
+                len(src) and (len(dst) != self.e or len(plane) != 4 * self.e)):
+            raise ValueError(f"ViewKernel: tables of {self.n} nodes and {self.e} interfaces do not match")
+        self._sortable = len(src) == self.e
+        # the arrays, kept alive for their addresses (a dummy where one is empty)
+        self._keep = [a if len(a) else np.zeros(4) for a in (ptr, he, src, dst, plane)]
+        self._graph = tuple(a.ctypes.data for a in self._keep)
+        self._sort, self._groups = self.lib.tc_sort_view_addr, self.lib.tc_order_groups_addr
+        self._pairs = None  # (tets, pts, bmask) and their addresses, bound on first use
+
+    def sort(self, h):
+        """(seq (n,) int32 all nodes back to front, spans (g, 2) int64 [start, end) of the
+        cyclic groups in seq, levels, stalled (nodes left when the plain Kahn sort
+        stalled), sgn (e,) int8 the interfaces' signs at h, order (n_tets,) int64 the tets
+        of seq) for the homogeneous viewer h (4,): (eye, 1) or (-direction, 0)."""
+        n, e, m = self.n, self.e, self.n_tets
+        if not self._sortable:
+            raise ValueError("this ViewKernel was made without the interfaces' planes")
+        h = _f64(h)
+        if h.shape != (4,):
+            raise ValueError("h must be the viewer's homogeneous point (4,)")
+        # the outputs in one block: order (8m), seq (4n), group bounds (4(n+1)), signs (e)
+        buf = np.empty(8 * m + 8 * n + 4 + max(e, 1), np.uint8)
+        base = buf.ctypes.data
+        o_seq, o_gp, o_sgn = 8 * m, 8 * m + 4 * n, 8 * m + 8 * n + 4
+        cnt = (ctypes.c_int32 * 2)()
+        left = self._sort(n, e, *self._graph, h.ctypes.data, base + o_sgn, base + o_seq, base + o_gp,
+                          ctypes.byref(cnt, 0), ctypes.byref(cnt, 4), m, base if m else None)
+        if left < 0:
+            raise MemoryError("tc_sort_view: out of memory") if left == -1 else ValueError("tc_sort_view: bad input")
+        seq = buf[o_seq:o_gp].view(np.int32)
+        spans = buf[o_gp:o_gp + 8 * cnt[0]].view(np.int32).reshape(-1, 2).astype(np.int64)
+        return seq, spans, cnt[1], left, buf[o_sgn:o_sgn + e].view(np.int8), buf[:8 * m].view(np.int64)
+
+    def order_groups(self, sgn, seq, spans, tets, pts, bmask, eye=None, direction=None, tol: float = 0.0):
+        """tet_pairs.order_groups in one call: sgn (e,) int8 the view's signs, seq (n,)
+        the order with each group contiguous, spans (g, 2) the groups' [start, end) in
+        seq, tets (n_tets, 4) int32 into pts (p, 3) float64, bmask (n_tets,) uint8 the
+        boundary local faces (checked and bound on first use; the same arrays again cost
+        nothing). Returns (new seq (n,) int32, groups still cyclic: list of tet arrays)."""
+        n, m = self.n, self.n_tets
+        given = (tets, pts, bmask)
+        if self._pairs is None or any(a is not b for a, b in zip(self._pairs[0], given)):
+            t, p, b = _c32(tets).reshape(-1), _f64(pts).reshape(-1), np.ascontiguousarray(bmask, np.uint8)
+            if len(t) != 4 * m or len(b) != m or len(p) % 3 or (m and (int(t.max()) >= len(p) // 3 or t.min() < 0)):
+                raise ValueError("order_groups: tets, points and boundary masks do not match the graph")
+            keep = (t if m else np.zeros(4, np.int32), p if len(p) else np.zeros(3), b if m else np.zeros(1, np.uint8))
+            self._pairs = (given, keep, tuple(a.ctypes.data for a in keep))
+        sgn = np.ascontiguousarray(sgn, np.int8)
+        seq = np.array(seq, dtype=np.int32)  # a copy: the kernel reorders it in place
+        spans = np.ascontiguousarray(spans, np.int64).reshape(-1, 2)
+        if len(sgn) < self.e or len(seq) != n:
+            raise ValueError("order_groups: signs or order do not match the graph")
+        cyc = np.empty(2 * max(m, 1) + 1, np.int32)  # the groups' tets, then their bounds
+        view = _f64(eye if eye is not None else direction)
+        k = self._groups(n, m, self._graph[0], self._graph[1], sgn.ctypes.data, seq.ctypes.data, len(spans),
+                         spans.ctypes.data, *self._pairs[2], int(eye is not None), view.ctypes.data, float(tol),
+                         cyc.ctypes.data, cyc.ctypes.data + 4 * max(m, 1))
+        if k < 0:
+            raise MemoryError("tc_order_groups: out of memory") if k == -1 else ValueError("tc_order_groups: bad input")
+        cptr = cyc[max(m, 1):]
+        return seq, [cyc[cptr[i]:cptr[i + 1]].copy() for i in range(k)]
+
+
 def sort_view(n: int, ptr: np.ndarray, he: np.ndarray, src: np.ndarray, dst: np.ndarray,
               plane: np.ndarray, h: np.ndarray, lib=None, n_tets: int | None = None):
-    """Orientation + in-degrees + Kahn + SCC of a stall, in one call.
-
-    ptr (n+1,) int32, he (2e, 2) int32 (other, iface*2 + is_dst), src/dst (e,) int32,
-    plane (e, 4) float64, h (4,) the viewer's homogeneous point. Returns (seq (n,) int32
-    all nodes back to front, spans (g, 2) [start, end) of the cyclic groups in seq,
-    levels, stalled: number of nodes left when the plain Kahn sort stalled, sgn (e,) int8
-    the sign of every interface's plane at h, the orientation the sort used); with
+    """Orientation + in-degrees + Kahn + SCC of a stall, in one call (``ViewKernel.sort``
+    on a kernel made for this call). Returns (seq, spans, levels, stalled, sgn); with
     ``n_tets``, a sixth item: the tets (nodes below n_tets) of seq as int64, in its order."""
-    lib = lib or library()
-    e = len(src)
-    seq = np.empty(n, dtype=np.int32)
-    gp = np.empty(max(n + 1, 2), dtype=np.int32)
-    sgn = np.empty(max(e, 1), dtype=np.int8)
-    ng, nl = ctypes.c_int32(0), ctypes.c_int32(0)
-    dummy_i = np.zeros(1, np.int32)
-    order = None if n_tets is None else np.empty(max(int(n_tets), 1), np.int64)
-    left = lib.tc_sort_view(int(n), int(e), ptr, he.reshape(-1) if e else dummy_i, src if e else dummy_i,
-                            dst if e else dummy_i, plane.reshape(-1) if e else np.zeros(4), _f64(h), sgn,
-                            seq, gp, ctypes.byref(ng), ctypes.byref(nl), int(n_tets or 0),
-                            None if order is None else order.ctypes.data)
-    if left < 0:
-        raise MemoryError("tc_sort_view: out of memory") if left == -1 else ValueError("tc_sort_view: bad input")
-    out = (seq, gp[:2 * ng.value].reshape(-1, 2).astype(np.int64), nl.value, left, sgn[:e])
-    return out if order is None else out + (order[:n_tets],)
+    out = ViewKernel(n, ptr, he, src, dst, plane, n_tets or 0, lib).sort(h)
+    return out[:5] if n_tets is None else out
 
 
 def _f64(a):
@@ -326,22 +402,11 @@ def group_pairs(X: np.ndarray, label: np.ndarray, bmask: np.ndarray, eye=None, d
 def order_groups(n: int, m: int, ptr: np.ndarray, he: np.ndarray, sgn: np.ndarray, seq: np.ndarray,
                  spans: np.ndarray, tets: np.ndarray, pts: np.ndarray, bmask: np.ndarray, eye=None, direction=None,
                  tol: float = 0.0, lib=None):
-    """tet_pairs.order_groups in one call. n nodes (tets 0..m-1), ptr/he the sort's
-    half-edges (sort_view's layout), sgn (e,) int8 the view's interface signs, seq (n,) the
-    order with each group contiguous, spans (g, 2) the groups' [start, end) in seq, tets
-    (m, 4) int32 into pts (p, 3) float64, bmask (m,) uint8 boundary local faces. Returns
-    (new seq (n,) int32, groups still cyclic: list of tet arrays)."""
-    seq = np.array(seq, dtype=np.int32)  # a copy: the kernel reorders it in place
-    spans = np.ascontiguousarray(spans, np.int64).reshape(-1, 2)
-    cyc = np.empty(max(m, 1), np.int32)
-    cptr = np.empty(max(m, 1) + 1, np.int32)
-    view = _f64(eye if eye is not None else direction)
-    k = (lib or library()).tc_order_groups(int(n), int(m), ptr, he.reshape(-1), sgn, seq, len(spans), spans.reshape(-1),
-                                            tets.reshape(-1), _f64(pts).reshape(-1), bmask, int(eye is not None), view,
-                                            float(tol), cyc, cptr)
-    if k < 0:
-        raise MemoryError("tc_order_groups: out of memory") if k == -1 else ValueError("tc_order_groups: bad input")
-    return seq, [cyc[cptr[i]:cptr[i + 1]].copy() for i in range(k)]
+    """tet_pairs.order_groups in one call (``ViewKernel.order_groups`` on a kernel made for
+    this call; the graph's planes are not needed). Returns (new seq (n,) int32, groups
+    still cyclic: list of tet arrays)."""
+    k = ViewKernel(n, ptr, he, None, None, None, m, lib)
+    return k.order_groups(sgn, seq, spans, tets, pts, bmask, eye, direction, tol)
 
 
 def components(n: int, a: np.ndarray, b: np.ndarray, lib=None):

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from .. import native
 from ..graph import gather_ranges, strongly_connected_components
-from .sortgraph import TET_TET, SortGraph, native_tables
+from .sortgraph import TET_TET, SortGraph, native_kernel
 from ..camera import view_vector
 
 
@@ -372,9 +372,7 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     its components emitted in topological order, each cyclic one contiguously."""
     kind, v = view_vector(eye, direction)
     h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
-    ptr, he = native_tables(graph)
-    seq, spans, n_levels, _, sgn, order = native.sort_view(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane,
-                                                           h, n_tets=graph.n_tets)
+    seq, spans, n_levels, _, sgn, order = native_kernel(graph).sort(h)
     return _resolved(graph, sgn, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
                      n_levels, kernel="native", order=None if len(spans) else order, spans=spans)
 

@@ -203,6 +203,16 @@ def native_tables(graph: SortGraph):
     return t
 
 
+def native_kernel(graph: SortGraph):
+    """The graph's native.ViewKernel (its tables bound once), cached on the graph."""
+    k = graph.__dict__.get("_native_kernel")
+    if k is None:
+        ptr, he = native_tables(graph)
+        k = native.ViewKernel(graph.n_nodes, ptr, he, graph.src, graph.dst, graph.plane, graph.n_tets)
+        graph.__dict__["_native_kernel"] = k
+    return k
+
+
 def with_extra_interfaces(graph: SortGraph, src, dst, plane) -> SortGraph:
     """A copy of ``graph`` with more interfaces (kind EXTRA), e.g. separating planes."""
     src = np.asarray(src, dtype=np.int32)

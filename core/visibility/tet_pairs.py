@@ -21,7 +21,7 @@ import numpy as np
 from .. import native
 from ..camera import view_vector
 from ..graph import condensation_order, expand_ranges, gather_ranges
-from .sortgraph import SortGraph, native_tables
+from .sortgraph import SortGraph, native_kernel
 
 MAX_GROUP = 1 << 20  # tets per group ordered here (candidate pairs come from a sweep, not all pairs)
 REL_TOL = 1e-9     # separations thinner than this (relative to the mesh) count as touching
@@ -355,10 +355,8 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
             lens = np.array([len(g) for g in node_groups])
             starts = np.minimum.reduceat(pos[np.concatenate(node_groups)], np.r_[0, np.cumsum(lens)[:-1]])
             spans = np.stack([starts, starts + lens], axis=1)
-        ptr, he = native_tables(graph)
         sg = s if s.dtype == np.int8 else np.sign(s).astype(np.int8)
-        return native.order_groups(graph.n_nodes, m, ptr, he, np.ascontiguousarray(sg), seq, spans, tets32, pts,
-                                   bmask, eye, direction, tol)
+        return native_kernel(graph).order_groups(sg, seq, spans, tets32, pts, bmask, eye, direction, tol)
     nodes = np.concatenate(node_groups).astype(np.int64)
     gi = np.repeat(np.arange(len(node_groups)), [len(g) for g in node_groups])
     tet = nodes < m
