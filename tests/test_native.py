@@ -436,3 +436,23 @@ def test_both_kernels_on_real_meshes(shared_data, name, monkeypatch):
             res = mpvo_order(g, mesh=mesh, **view)
             chk = check_order(mesh, res.order, groups=res.groups, resolution=32, **view)
             assert res.kernel == k and chk.pairs > 1000 and chk.violations == 0, (name, k, view, chk.examples)
+
+
+@pytest.mark.skipif(native.kernel() != "native", reason="the native library does not load here")
+def test_array_arguments_read_only_empty_and_wrong_ones():
+    """The kernels' array argtype: a read-only array gives the same results as a writable
+    copy, an empty one is accepted, and a wrong dtype or a strided view is refused (as
+    numpy's ndpointer refused them) instead of being read as something else."""
+    rng = np.random.default_rng(3)
+    v, t = rng.random((40, 3)), rng.integers(0, 40, (50, 3))
+    ro_v, ro_t = v.copy(), t.copy()
+    ro_v.flags.writeable = ro_t.flags.writeable = False
+    for a, b in zip(native.triangle_planes(v, t), native.triangle_planes(ro_v, ro_t)):
+        assert np.array_equal(a, b)
+    assert all(len(x) == 0 for x in native.triangle_planes(v, np.zeros((0, 3), np.int64)))
+    lib = native.library()
+    n, d, area = np.empty((50, 3)), np.empty(50), np.empty(50)
+    with pytest.raises(ctypes.ArgumentError):
+        lib.tc_triangle_planes(40, v.astype(np.float32), 50, t, n, d, area)
+    with pytest.raises(ctypes.ArgumentError):
+        lib.tc_triangle_planes(40, np.repeat(v, 2, axis=0)[::2], 50, t, n, d, area)

@@ -30,10 +30,24 @@ class NativeUnavailable(RuntimeError):
 _lock = threading.Lock()
 _state: dict | None = None  # {"lib": CDLL | None, "path": str | None, "reason": str}
 
-_i32p = np.ctypeslib.ndpointer(np.int32, flags="C_CONTIGUOUS")
-_i8p = np.ctypeslib.ndpointer(np.int8, flags="C_CONTIGUOUS")
-_u8p = np.ctypeslib.ndpointer(np.uint8, flags="C_CONTIGUOUS")
-_f64p = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+class _ArrayArg:
+    """An argtype taking a C-contiguous numpy array of one dtype, as ndpointer does, at a
+    quarter of its cost: a convexification makes some 300,000 kernel calls, and ndpointer's
+    checks plus ``a.ctypes`` (about 6 us an array here) added seconds to it."""
+
+    def __init__(self, dtype):
+        self.dtype = np.dtype(dtype)
+
+    def from_param(self, a):
+        if type(a) is not np.ndarray or a.dtype != self.dtype or not a.flags.c_contiguous:
+            raise TypeError(f"expected a C-contiguous {self.dtype} array, got "
+                            f"{getattr(a, 'dtype', type(a).__name__)}")
+        if a.flags.writeable and a.nbytes:
+            return ctypes.byref(ctypes.c_char.from_buffer(a))  # a pointer to its first byte
+        return ctypes.c_void_p(a.ctypes.data)  # read-only or empty: the slower way
+
+
+_i32p, _i8p, _u8p, _f64p = (_ArrayArg(t) for t in (np.int32, np.int8, np.uint8, np.float64))
 _i32 = ctypes.c_int32
 _i32ref = ctypes.POINTER(ctypes.c_int32)
 
@@ -66,7 +80,7 @@ def _bind(lib):
     lib.tc_scc.restype = _i32
     lib.tc_scc.argtypes = [_i32, _i32p, _i32p, _i32p, ctypes.c_void_p]
     i64, f64ref = ctypes.c_int64, ctypes.POINTER(ctypes.c_double)
-    i64p = np.ctypeslib.ndpointer(np.int64, flags="C_CONTIGUOUS")
+    i64p = _ArrayArg(np.int64)
     lib.tc_triangle_planes.restype = _i32
     lib.tc_triangle_planes.argtypes = [i64, _f64p, i64, i64p, _f64p, _f64p, _f64p]
     lib.tc_surface_volume.restype = _i32
@@ -189,7 +203,7 @@ class ViewKernel:
     """One graph's per-view kernels (tc_sort_view, then tc_order_groups on the groups it
     leaves) with the graph's arrays checked and their addresses taken once. Per view only
     the viewer and the outputs cross into C: on a 12k-tet mesh converting some twenty
-    arrays per call through ctypes' ndpointer cost about a quarter of the sort.
+    arrays per call cost about a quarter of the sort.
 
     n nodes (tets 0..n_tets-1), ptr (n+1,) int32, he (2e, 2) int32 (other, iface*2 +
     is_dst), src/dst (e,) int32, plane (e, 4) float64. Arrays of another dtype or layout
