@@ -44,6 +44,9 @@ HULL_GAP_MAX_TRIS = 600  # smaller pieces with violators ask their hull whether 
 EXTRA_TRIES = 16     # candidates tried beyond the k sampled when none of those is accepted
 
 
+LAST_RESORT_CUTS = 64  # cuts of one stuck piece by its own planes in the repair pass
+
+
 FLAP_AREA_RATIO = 1e8  # an in-plane triangle larger than this times snap^2 is a real face, not debris
 PARALLEL_NORM = 1e-9   # |z x n| below this: n is along z (unit vectors)
 DEGENERATE_NORM = 1e-12  # |n1 - n2| below this: the two unit normals agree, no bisector
@@ -361,13 +364,55 @@ def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, l
             run.rejected += rejections if counted else 0
             if result is not None:
                 break
+        if result is None and cfg.delta is not None:  # the repair pass: split it anyway
+            _split_by_own_planes(piece, cfg, run)
+            continue
         if result is None:
             # no plane helps (a sliver whose reflex edges sit at the tolerance): keep it as
-            # a cell and count it; the repair pass and check_convexification see such cells
+            # a cell and count it; the repair pass cuts it again under the exact test
             run.stuck += 1
             run.add_cell(piece)
             continue
         run.add_cut(chosen, result, stack, n_reflex, stall, stalled=allow_equal)
+
+
+def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
+    """The repair pass's last resort for a piece that no accepted cut improves (a plate a
+    few tolerances thick whose every cut leaves a part as bad as itself): split it by the
+    planes of its own triangles that the exact test objects to, with no measure to reduce.
+    A part lies behind the plane of every original triangle not used as a cutter (the
+    piece's vertices already do, and new vertices are on its edges) and on one side of
+    every cutter, so once no triangle objects the parts are convex by the same test. At
+    most LAST_RESORT_CUTS cuts per piece; a part no plane splits is kept and counted as
+    stuck."""
+    stack, cuts = [piece], 0
+    while stack:
+        p = stack.pop()
+        bad = surface_violations(p.verts, p.tris, cfg.delta)
+        if not len(bad):
+            run.add_cell(p)
+            continue
+        n, d, area = triangle_planes(p.verts, p.tris[bad])
+        result = None
+        for i in np.argsort(-area, kind="stable"):  # large triangles first: the best-defined planes
+            if cuts >= LAST_RESORT_CUTS:
+                break
+            plane = np.r_[n[i], d[i]]
+            result = _try_cut(p, plane, cfg, (np.inf, np.inf), run.n_cuts)
+            if result is not None and len(result[0]) >= 2:
+                break
+            result = None
+        if result is None:
+            run.stuck += 1
+            run.add_cell(p)
+            continue
+        kids, _, inplane, bits = result
+        run.slivers.extend(bits)
+        run.cut_planes.append(plane)
+        run.absorbed.append(inplane)
+        run.n_cuts += 1
+        cuts += 1
+        stack.extend(kids)
 
 
 def _cut_with_restarts(stack, cfg: CutSettings, run: _Progress, restarts: int, seed: int, loop: dict):
