@@ -66,6 +66,7 @@ class VIEW3D_PT_tetra_convexify(TetraSubPanel, bpy.types.Panel):
         row = col.row(align=True)
         row.prop(s, "candidates")
         row.prop(s, "seed")
+        col.prop(s, "restarts")
         col.prop(s, "max_elongation")
         col.operator("tetra.convexify", icon="MOD_SOLIDIFY")
         stats = ob.data.get("tetra_stats")

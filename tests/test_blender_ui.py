@@ -96,7 +96,7 @@ result["fitted"] = [ob.tetra.range_min, ob.tetra.range_max]
 bpy.ops.tetra.apply_preset()
 result["ramp_elements"] = len(ob.tetra.tf_texture.color_ramp.elements)
 
-ob.tetra.candidates, ob.tetra.seed = 5, 1
+ob.tetra.candidates, ob.tetra.seed, ob.tetra.restarts = 5, 1, 2
 bpy.ops.tetra.convexify()
 conv = storage.load_convexification(ob.data)
 result["stats"] = dict(ob.data["tetra_stats"].to_dict())

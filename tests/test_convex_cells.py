@@ -84,17 +84,20 @@ def test_fea_bracket_cells_all_convex_and_fill_the_hull(shared_data):
     assert_convex_by_hulls(local, lc, delta)
 
 
-@pytest.mark.parametrize("shape", ["L", "thin bent plate", "comb"])
+@pytest.mark.parametrize("shape", ["L", "thin bent plate", "comb", "fin"])
 def test_a_stuck_piece_is_split_by_its_own_planes_into_convex_cells(shape):
     """The repair pass's last resort (``_split_by_own_planes``) on pieces built to be
     non-convex: an L prism, a plate 3 tolerances thick bent along a crease, a block with
-    three slots. Every part passes the exact convexity test at the repair's delta, the
-    parts' volumes add up to the piece's, each new face is labelled as a recorded cut,
-    and nothing is left stuck."""
+    three slots, and a plate carrying a zero-volume fin (one top triangle raised into a
+    flat tent whose apex lies in its plane outside the plate, as rounding debris of
+    booleans leaves on dust sheets of real meshes: the cut that removes it leaves one
+    part). Every part passes the exact convexity test at the repair's delta, the parts'
+    volumes add up to the piece's, each new face is labelled as a recorded cut, and
+    nothing is left stuck."""
     import manifold3d
 
     from tetra_convexify.core.convexify.cutting import CutSettings, _Progress, _split_by_own_planes
-    from tetra_convexify.core.convexify.labels import LabelScheme
+    from tetra_convexify.core.convexify.labels import LabelScheme, Piece
     from tetra_convexify.core.geometry.convexity import is_convex_exact
     from tetra_convexify.core.geometry.manifold_io import from_manifold
     from tetra_convexify.core.geometry.surfaces import surface_volume
@@ -107,18 +110,26 @@ def test_a_stuck_piece_is_split_by_its_own_planes_into_convex_cells(shape):
         t = 3 * tol.reflex
         plate = cube([1.0, 1.0, t])
         man = plate + plate.rotate([0.0, -30.0, 0.0]).translate([1.0, 0.0, 0.0])
-    else:
+    elif shape == "comb":
         man = cube([3.5, 1.0, 1.0])
         for x in (0.5, 1.5, 2.5):
             man = man - cube([0.5, 2.0, 0.5]).translate([x, -0.5, 0.5])
-    v, tris, _ = from_manifold(man, 0)
+    else:
+        man = cube([1.0, 1.0, 0.01])
+    v, tris, lab = from_manifold(man, 0)
+    if shape == "fin":
+        top = np.flatnonzero(np.all(np.isclose(v[tris][:, :, 2], 0.01), axis=1))[0]
+        a, b, c = tris[top]
+        v, p = np.vstack([v, [1.3, 0.5, 0.01]]), len(v)
+        tris = np.vstack([np.delete(tris, top, axis=0), [[a, b, p], [b, c, p], [c, a, p]]])
+        lab = np.zeros(len(tris), np.int64)
     labels = LabelScheme(1, 0)
-    piece = from_manifold(man, 0)
+    piece = Piece(v, tris, lab)
     assert not is_convex_exact(v, tris, tol.cell_delta)
     cfg = CutSettings(tol=tol.reflex, eps=tol.snap, min_vol=0.0, radius=16.0, labels=labels, delta=tol.cell_delta)
     run = _Progress()
     _split_by_own_planes(piece, cfg, run)
-    assert run.stuck == 0 and len(run.cells) >= 2 and run.n_cuts == len(run.cut_planes) >= 1
+    assert run.stuck == 0 and len(run.cells) >= (1 if shape == "fin" else 2) and run.n_cuts == len(run.cut_planes) >= 1
     for c in run.cells:
         assert is_convex_exact(c.verts, c.tris, tol.cell_delta)
         new = labels.is_cut(c.labels)

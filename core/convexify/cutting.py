@@ -382,9 +382,10 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
     planes of its own triangles that the exact test objects to, with no measure to reduce.
     A part lies behind the plane of every original triangle not used as a cutter (the
     piece's vertices already do, and new vertices are on its edges) and on one side of
-    every cutter, so once no triangle objects the parts are convex by the same test. At
-    most LAST_RESORT_CUTS cuts per piece; a part no plane splits is kept and counted as
-    stuck."""
+    every cutter, so once no triangle objects the parts are convex by the same test. A cut
+    leaving one part is taken when that part is better by the exact measure (a fin of
+    rounding debris cut off a dust sheet). At most LAST_RESORT_CUTS cuts per piece; a part
+    no plane improves is kept and counted as stuck."""
     stack, cuts = [piece], 0
     while stack:
         p = stack.pop()
@@ -393,13 +394,16 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
             run.add_cell(p)
             continue
         n, d, area = triangle_planes(p.verts, p.tris[bad])
+        measure = _measure(p.verts, p.tris, cfg.tol, cfg.delta)
         result = None
         for i in np.argsort(-area, kind="stable"):  # large triangles first: the best-defined planes
             if cuts >= LAST_RESORT_CUTS:
                 break
             plane = np.r_[n[i], d[i]]
             result = _try_cut(p, plane, cfg, (np.inf, np.inf), run.n_cuts)
-            if result is not None and len(result[0]) >= 2:
+            # two parts, or one that is better: a zero-volume fin of rounding debris (its
+            # triangles' planes are what the test objected to) cut away
+            if result is not None and (len(result[0]) >= 2 or result[1][0] < measure):
                 break
             result = None
         if result is None:

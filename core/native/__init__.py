@@ -202,8 +202,8 @@ def scc(n: int, ptr: np.ndarray, adj: np.ndarray, lib=None):
 class ViewKernel:
     """One graph's per-view kernels (tc_sort_view, then tc_order_groups on the groups it
     leaves) with the graph's arrays checked and their addresses taken once. Per view only
-    the viewer and the outputs cross into C: on a 12k-tet mesh converting some twenty
-    arrays per call cost about a quarter of the sort.
+    the viewer and one block of outputs cross into C (bench/call_overhead.py compares it
+    with passing every table per view).
 
     n nodes (tets 0..n_tets-1), ptr (n+1,) int32, he (2e, 2) int32 (other, iface*2 +
     is_dst), src/dst (e,) int32, plane (e, 4) float64. Arrays of another dtype or layout
