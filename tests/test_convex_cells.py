@@ -2,6 +2,7 @@
 checked against truths computed apart from the construction (rational arithmetic on every
 (triangle, vertex) pair, exact hull volumes)."""
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -136,3 +137,28 @@ def test_a_stuck_piece_is_split_by_its_own_planes_into_convex_cells(shape):
         assert np.all(labels.cut_id(c.labels[new]) < run.n_cuts)
     total = sum(surface_volume(c.verts, c.tris) for c in run.cells)
     assert total == pytest.approx(surface_volume(v, tris), rel=1e-9)
+
+
+def test_a_slab_whose_objected_plane_makes_it_worse_is_cut_by_a_plane_along_its_rim():
+    """A piece the repair pass met on the unstructured channel cylinder (bench/data, k = 20;
+    12 vertices, 20 triangles): a slab ten tolerances thick with one tilted face, the only
+    triangle the exact test objects to, whose own plane cuts the slab into a part with
+    three reflex edges. The last resort then tries the other triangles' planes, taking a cut
+    only when every part is better: the piece ends convex, with its volume, none stuck."""
+    from tetra_convexify.core.convexify.cutting import CutSettings, _Progress, _split_by_own_planes
+    from tetra_convexify.core.convexify.labels import LabelScheme, Piece
+    from tetra_convexify.core.geometry.convexity import is_convex_exact, surface_violations
+    from tetra_convexify.core.geometry.surfaces import surface_volume
+
+    z = np.load(Path(__file__).parent / "data" / "stuck_slab.npz")
+    v, tris, lab = z["verts"], z["tris"], z["labels"]
+    delta = float(z["delta"])
+    assert len(surface_violations(v, tris, delta)) == 1
+    cfg = CutSettings(tol=float(z["tol"]), eps=float(z["eps"]), min_vol=0.0, radius=float(z["radius"]),
+                      labels=LabelScheme(int(lab.max()) + 1, 0), delta=delta)
+    run = _Progress()
+    _split_by_own_planes(Piece(v, tris, lab), cfg, run)
+    assert run.stuck == 0 and run.n_cuts >= 1 and run.cells
+    assert all(is_convex_exact(c.verts, c.tris, delta) for c in run.cells)
+    total = sum(surface_volume(c.verts, c.tris) for c in run.cells)
+    assert total == pytest.approx(surface_volume(v, tris), rel=1e-6)

@@ -45,6 +45,7 @@ EXTRA_TRIES = 16     # candidates tried beyond the k sampled when none of those 
 
 
 LAST_RESORT_CUTS = 64  # cuts of one stuck piece by its own planes in the repair pass
+LAST_RESORT_TRIES = 128  # planes of triangles the test does not object to, tried per part
 
 
 FLAP_AREA_RATIO = 1e8  # an in-plane triangle larger than this times snap^2 is a real face, not debris
@@ -384,8 +385,10 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
     piece's vertices already do, and new vertices are on its edges) and on one side of
     every cutter, so once no triangle objects the parts are convex by the same test. A cut
     leaving one part is taken when that part is better by the exact measure (a fin of
-    rounding debris cut off a dust sheet). At most LAST_RESORT_CUTS cuts per piece; a part
-    no plane improves is kept and counted as stuck."""
+    rounding debris cut off a dust sheet). When none of those planes helps, the planes of
+    the other triangles are tried, a cut being taken when every part is better by that
+    measure. At most LAST_RESORT_CUTS cuts per piece; a part no plane improves is kept and
+    counted as stuck."""
     stack, cuts = [piece], 0
     while stack:
         p = stack.pop()
@@ -393,17 +396,24 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
         if not len(bad):
             run.add_cell(p)
             continue
-        n, d, area = triangle_planes(p.verts, p.tris[bad])
+        n, d, area = triangle_planes(p.verts, p.tris)
         measure = _measure(p.verts, p.tris, cfg.tol, cfg.delta)
+        objected = np.zeros(len(p.tris), dtype=bool)
+        objected[bad] = True
+        # the objected-to triangles first, large ones first (the best-defined planes); then
+        # the others, whose cut must leave every part better by the exact measure (a tilted
+        # face across a slab ten tolerances thick: the slivers along its rim cut it right)
+        order = np.lexsort((-area, ~objected))[:len(bad) + LAST_RESORT_TRIES]
         result = None
-        for i in np.argsort(-area, kind="stable"):  # large triangles first: the best-defined planes
+        for i in order:
             if cuts >= LAST_RESORT_CUTS:
                 break
             plane = np.r_[n[i], d[i]]
             result = _try_cut(p, plane, cfg, (np.inf, np.inf), run.n_cuts)
-            # two parts, or one that is better: a zero-volume fin of rounding debris (its
-            # triangles' planes are what the test objected to) cut away
-            if result is not None and (len(result[0]) >= 2 or result[1][0] < measure):
+            if result is not None and (max(result[1]) < measure if not objected[i] else
+                                       # two parts, or one that is better: a zero-volume fin
+                                       # of rounding debris cut away
+                                       len(result[0]) >= 2 or result[1][0] < measure):
                 break
             result = None
         if result is None:
