@@ -175,8 +175,8 @@ def test_a_graphs_view_kernel_serves_many_views_and_refuses_tables_that_do_not_m
     """The kernel bound once per graph (its addresses taken once): every view gets outputs
     of its own (an order kept from one view is not overwritten by the next), each equal
     to a kernel made for that view alone; the groups step equals the one-call wrapper; and
-    tables that do not match (a short plane array, a cut ptr) raise instead of reading past
-    an array."""
+    tables that do not match (a short plane array, a cut ptr, a half-edge to a node that
+    does not exist) raise instead of reading past an array."""
     from tetra_convexify.core.visibility.sortgraph import native_kernel, native_tables
     from tetra_convexify.core.visibility.tet_pairs import _pair_inputs
 
@@ -205,6 +205,10 @@ def test_a_graphs_view_kernel_serves_many_views_and_refuses_tables_that_do_not_m
         native.ViewKernel(g.n_nodes, ptr, he, g.src, g.dst, g.plane[:-1], g.n_tets)
     with pytest.raises(ValueError, match="do not match"):
         native.ViewKernel(g.n_nodes - 1, ptr[:-1], he, g.src, g.dst, g.plane, g.n_tets)
+    bad = he.copy()
+    bad[7, 0] = g.n_nodes  # a half-edge to a node that does not exist
+    with pytest.raises(ValueError, match="do not match"):
+        native.ViewKernel(g.n_nodes, ptr, bad, g.src, g.dst, g.plane, g.n_tets)
     with pytest.raises(ValueError, match="do not match"):
         k.order_groups(kept[0][4], kept[0][0], kept[0][1], tets[:-1], pts, bmask, None, [0, 0, 1.0], tol)
 

@@ -31,9 +31,9 @@ _lock = threading.Lock()
 _state: dict | None = None  # {"lib": CDLL | None, "path": str | None, "reason": str}
 
 class _ArrayArg:
-    """An argtype taking a C-contiguous numpy array of one dtype, as ndpointer does, at a
-    quarter of its cost: a convexification makes some 300,000 kernel calls, and ndpointer's
-    checks plus ``a.ctypes`` (about 6 us an array here) added seconds to it."""
+    """An argtype taking a C-contiguous numpy array of one dtype, as ndpointer does, for
+    less: a convexification makes some 300,000 kernel calls, and ndpointer's checks plus
+    ``a.ctypes`` made a small piece's call about twice as slow (bench/call_overhead.py)."""
 
     def __init__(self, dtype):
         self.dtype = np.dtype(dtype)
@@ -221,7 +221,11 @@ class ViewKernel:
             plane = np.zeros(0)
         src, dst, plane = _c32(src), _c32(dst), _f64(plane).reshape(-1)
         if len(ptr) != self.n + 1 or len(he) != 2 * int(ptr[-1]) or len(he) > 4 * self.e or (
-                len(src) and (len(dst) != self.e or len(plane) != 4 * self.e)):
+                len(src) and (len(dst) != self.e or len(plane) != 4 * self.e)) or (
+                # the kernels index with these without checks: once per graph, here
+                self.n and (ptr[0] != 0 or np.any(np.diff(ptr) < 0))) or (
+                len(he) and (he[0::2].min() < 0 or he[0::2].max() >= self.n or he[1::2].min() < 0
+                             or (he[1::2] >> 1).max() >= self.e)):
             raise ValueError(f"ViewKernel: tables of {self.n} nodes and {self.e} interfaces do not match")
         self._sortable = len(src) == self.e
         # the arrays, kept alive for their addresses (a dummy where one is empty)
