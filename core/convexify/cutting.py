@@ -45,7 +45,7 @@ EXTRA_TRIES = 16     # candidates tried beyond the k sampled when none of those 
 
 
 LAST_RESORT_CUTS = 64  # cuts of one stuck piece by its own planes in the repair pass
-LAST_RESORT_TRIES = 128  # planes of triangles the test does not object to, tried per part
+LAST_RESORT_TRIES = 256  # planes tried in all for one stuck piece (a bound on its cost)
 
 
 FLAP_AREA_RATIO = 1e8  # an in-plane triangle larger than this times snap^2 is a real face, not debris
@@ -387,9 +387,9 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
     leaving one part is taken when that part is better by the exact measure (a fin of
     rounding debris cut off a dust sheet). When none of those planes helps, the planes of
     the other triangles are tried, a cut being taken when every part is better by that
-    measure. At most LAST_RESORT_CUTS cuts per piece; a part no plane improves is kept and
-    counted as stuck."""
-    stack, cuts = [piece], 0
+    measure. At most LAST_RESORT_CUTS cuts and LAST_RESORT_TRIES planes tried per piece; a
+    part no plane improves is kept and counted as stuck."""
+    stack, cuts, tries = [piece], 0, 0
     while stack:
         p = stack.pop()
         bad = surface_violations(p.verts, p.tris, cfg.delta)
@@ -403,12 +403,13 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
         # the objected-to triangles first, large ones first (the best-defined planes); then
         # the others, whose cut must leave every part better by the exact measure (a tilted
         # face across a slab ten tolerances thick: the slivers along its rim cut it right)
-        order = np.lexsort((-area, ~objected))[:len(bad) + LAST_RESORT_TRIES]
+        order = np.lexsort((-area, ~objected))
         result = None
         for i in order:
-            if cuts >= LAST_RESORT_CUTS:
+            if cuts >= LAST_RESORT_CUTS or tries >= LAST_RESORT_TRIES:
                 break
             plane = np.r_[n[i], d[i]]
+            tries += 1
             result = _try_cut(p, plane, cfg, (np.inf, np.inf), run.n_cuts)
             if result is not None and (max(result[1]) < measure if not objected[i] else
                                        # two parts, or one that is better: a zero-volume fin
