@@ -85,6 +85,20 @@ def test_fea_bracket_cells_all_convex_and_fill_the_hull(shared_data):
     assert_convex_by_hulls(local, lc, delta)
 
 
+def last_resort(piece, cfg):
+    """Run the repair pass's last resort (``_split_by_own_planes``) on one piece: the run,
+    after checking that nothing was left stuck and that every part passes the exact
+    convexity test at the repair's delta."""
+    from tetra_convexify.core.convexify.cutting import _Progress, _split_by_own_planes
+    from tetra_convexify.core.geometry.convexity import is_convex_exact
+
+    run = _Progress()
+    _split_by_own_planes(piece, cfg, run)
+    assert run.stuck == 0 and run.cells
+    assert all(is_convex_exact(c.verts, c.tris, cfg.delta) for c in run.cells)
+    return run
+
+
 @pytest.mark.parametrize("shape", ["L", "thin bent plate", "comb", "fin"])
 def test_a_stuck_piece_is_split_by_its_own_planes_into_convex_cells(shape):
     """The repair pass's last resort (``_split_by_own_planes``) on pieces built to be
@@ -97,7 +111,7 @@ def test_a_stuck_piece_is_split_by_its_own_planes_into_convex_cells(shape):
     nothing is left stuck."""
     import manifold3d
 
-    from tetra_convexify.core.convexify.cutting import CutSettings, _Progress, _split_by_own_planes
+    from tetra_convexify.core.convexify.cutting import CutSettings
     from tetra_convexify.core.convexify.labels import LabelScheme, Piece
     from tetra_convexify.core.geometry.convexity import is_convex_exact
     from tetra_convexify.core.geometry.manifold_io import from_manifold
@@ -128,11 +142,9 @@ def test_a_stuck_piece_is_split_by_its_own_planes_into_convex_cells(shape):
     piece = Piece(v, tris, lab)
     assert not is_convex_exact(v, tris, tol.cell_delta)
     cfg = CutSettings(tol=tol.reflex, eps=tol.snap, min_vol=0.0, radius=16.0, labels=labels, delta=tol.cell_delta)
-    run = _Progress()
-    _split_by_own_planes(piece, cfg, run)
-    assert run.stuck == 0 and len(run.cells) >= (1 if shape == "fin" else 2) and run.n_cuts == len(run.cut_planes) >= 1
+    run = last_resort(piece, cfg)
+    assert len(run.cells) >= (1 if shape == "fin" else 2) and run.n_cuts == len(run.cut_planes) >= 1
     for c in run.cells:
-        assert is_convex_exact(c.verts, c.tris, tol.cell_delta)
         new = labels.is_cut(c.labels)
         assert np.all(labels.cut_id(c.labels[new]) < run.n_cuts)
     total = sum(surface_volume(c.verts, c.tris) for c in run.cells)
@@ -145,9 +157,9 @@ def test_a_slab_whose_objected_plane_makes_it_worse_is_cut_by_a_plane_along_its_
     triangle the exact test objects to, whose own plane cuts the slab into a part with
     three reflex edges. The last resort then tries the other triangles' planes, taking a cut
     only when every part is better: the piece ends convex, with its volume, none stuck."""
-    from tetra_convexify.core.convexify.cutting import CutSettings, _Progress, _split_by_own_planes
+    from tetra_convexify.core.convexify.cutting import CutSettings
     from tetra_convexify.core.convexify.labels import LabelScheme, Piece
-    from tetra_convexify.core.geometry.convexity import is_convex_exact, surface_violations
+    from tetra_convexify.core.geometry.convexity import surface_violations
     from tetra_convexify.core.geometry.surfaces import surface_volume
 
     z = np.load(Path(__file__).parent / "data" / "stuck_slab.npz")
@@ -156,9 +168,7 @@ def test_a_slab_whose_objected_plane_makes_it_worse_is_cut_by_a_plane_along_its_
     assert len(surface_violations(v, tris, delta)) == 1
     cfg = CutSettings(tol=float(z["tol"]), eps=float(z["eps"]), min_vol=0.0, radius=float(z["radius"]),
                       labels=LabelScheme(int(lab.max()) + 1, 0), delta=delta)
-    run = _Progress()
-    _split_by_own_planes(Piece(v, tris, lab), cfg, run)
-    assert run.stuck == 0 and run.n_cuts >= 1 and run.cells
-    assert all(is_convex_exact(c.verts, c.tris, delta) for c in run.cells)
+    run = last_resort(Piece(v, tris, lab), cfg)
+    assert run.n_cuts >= 1
     total = sum(surface_volume(c.verts, c.tris) for c in run.cells)
     assert total == pytest.approx(surface_volume(v, tris), rel=1e-6)

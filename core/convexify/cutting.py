@@ -366,7 +366,7 @@ def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, l
             if result is not None:
                 break
         if result is None and cfg.delta is not None:  # the repair pass: split it anyway
-            _split_by_own_planes(piece, cfg, run)
+            _split_by_own_planes(piece, cfg, run, n_reflex)
             continue
         if result is None:
             # no plane helps (a sliver whose reflex edges sit at the tolerance): keep it as
@@ -377,7 +377,7 @@ def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, l
         run.add_cut(chosen, result, stack, n_reflex, stall, stalled=allow_equal)
 
 
-def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
+def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress, measure=None):
     """The repair pass's last resort for a piece that no accepted cut improves (a plate a
     few tolerances thick whose every cut leaves a part as bad as itself): split it by the
     planes of its own triangles that the exact test objects to, with no measure to reduce.
@@ -388,16 +388,19 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
     rounding debris cut off a dust sheet). When none of those planes helps, the planes of
     the other triangles are tried, a cut being taken when every part is better by that
     measure. At most LAST_RESORT_CUTS cuts and LAST_RESORT_TRIES planes tried per piece; a
-    part no plane improves is kept and counted as stuck."""
-    stack, cuts, tries = [piece], 0, 0
+    part no plane improves is kept and counted as stuck. ``measure``: the piece's
+    ``_measure`` under the exact test, when the caller has it."""
+    # (part, its measure (None: not yet known), stall), as on _cut_pieces' stack
+    stack, cuts, tries = [(piece, measure, 0)], 0, 0
     while stack:
-        p = stack.pop()
+        p, measure, _ = stack.pop()
         bad = surface_violations(p.verts, p.tris, cfg.delta)
         if not len(bad):
             run.add_cell(p)
             continue
         n, d, area = triangle_planes(p.verts, p.tris)
-        measure = _measure(p.verts, p.tris, cfg.tol, cfg.delta)
+        if measure is None:
+            measure = _measure(p.verts, p.tris, cfg.tol, cfg.delta)
         objected = np.zeros(len(p.tris), dtype=bool)
         objected[bad] = True
         # the objected-to triangles first, large ones first (the best-defined planes); then
@@ -421,13 +424,8 @@ def _split_by_own_planes(piece: Piece, cfg: CutSettings, run: _Progress):
             run.stuck += 1
             run.add_cell(p)
             continue
-        kids, _, inplane, bits = result
-        run.slivers.extend(bits)
-        run.cut_planes.append(plane)
-        run.absorbed.append(inplane)
-        run.n_cuts += 1
+        run.add_cut(plane, result, stack, measure, 0, stalled=False)  # the parts with their measures
         cuts += 1
-        stack.extend(kids)
 
 
 def _cut_with_restarts(stack, cfg: CutSettings, run: _Progress, restarts: int, seed: int, loop: dict):
