@@ -172,3 +172,57 @@ def test_a_slab_whose_objected_plane_makes_it_worse_is_cut_by_a_plane_along_its_
     assert run.n_cuts >= 1
     total = sum(surface_volume(c.verts, c.tris) for c in run.cells)
     assert total == pytest.approx(surface_volume(v, tris), rel=1e-6)
+
+
+@pytest.mark.parametrize("shape", ["L", "comb", "stairs"])
+def test_a_cut_through_a_face_plane_puts_every_face_in_that_plane_on_its_side(shape):
+    """_try_cut by the plane of each of a piece's own triangles, both orientations (the
+    planes the cutting loop tries: every one holds faces of the piece). The first split's
+    sides are taken only when they pass, further constructions made only when needed: what
+    comes back must still have each part on its side of the plane, no face lying in the
+    plane facing its own part's outside (a flap), however small, and the parts' volumes
+    (with slivers) adding up to the piece's."""
+    import manifold3d
+
+    from tetra_convexify.core.convexify.cutting import CutSettings, _try_cut
+    from tetra_convexify.core.convexify.labels import BEHIND, FRONT, LabelScheme, Piece
+    from tetra_convexify.core.geometry.manifold_io import from_manifold
+    from tetra_convexify.core.geometry.surfaces import surface_volume
+    from tetra_convexify.core.geometry.triangles import triangle_planes
+
+    cube = manifold3d.Manifold.cube
+    if shape == "L":
+        man = cube([2.0, 1.0, 1.0]) + cube([1.0, 2.0, 1.0])
+    elif shape == "comb":
+        man = cube([3.5, 1.0, 1.0])
+        for x in (0.5, 1.5, 2.5):
+            man = man - cube([0.5, 2.0, 0.5]).translate([x, -0.5, 0.5])
+    else:
+        man = cube([3.0, 1.0, 1.0]) + cube([2.0, 1.0, 2.0]) + cube([1.0, 1.0, 3.0])
+    v, tris, lab = from_manifold(man.rotate([10.0, 20.0, 30.0]), 0)  # planes off the axes
+    tol = Tolerance(float(np.linalg.norm(np.ptp(v, axis=0))))
+    cfg = CutSettings(tol=tol.reflex, eps=tol.snap, min_vol=0.0, radius=16.0, labels=LabelScheme(1, 0))
+    vol = surface_volume(v, tris)
+    nrm, off, _ = triangle_planes(v, tris)
+    planes = np.unique(np.round(np.column_stack([nrm, off]), 9), axis=0)
+    cuts = 0
+    for plane in np.vstack([planes, -planes]):
+        plane = plane / np.linalg.norm(plane[:3])
+        result = _try_cut(Piece(v, tris, lab), plane, cfg, (10 ** 6, 0), 0, allow_equal=True)
+        if result is None:
+            continue
+        kids, _, _, slivers = result
+        cuts += 1
+        total = sum(surface_volume(k.verts, k.tris) for k in kids + slivers)
+        assert total == pytest.approx(vol, rel=1e-9)
+        for k in kids:
+            dist = k.verts @ plane[:3] + plane[3]
+            front = dist.max() > cfg.eps
+            assert dist.min() >= -cfg.eps if front else dist.max() <= cfg.eps
+            inplane = (np.abs(dist[k.tris]) <= cfg.eps).all(axis=1)
+            tn, _, ta = triangle_planes(k.verts, k.tris[inplane])
+            facing = (tn @ plane[:3]) * (-1.0 if front else 1.0)
+            assert not np.any((facing < -0.5) & (ta > cfg.eps ** 2)), "a face in the plane on the wrong side"
+            # the cut's new faces carry the label of this part's side
+            assert not np.any(k.labels == cfg.labels.cut(0, BEHIND if front else FRONT))
+    assert cuts >= 2

@@ -96,31 +96,64 @@ def _halfspace_box(n, d, center, radius):
 def _split_variants(man, n, d, center, radius, shift=0.0):
     """(front, behind) splits of a manifold by the plane, in several constructions: their
     symbolic perturbation treats faces lying in the plane differently, and one that keeps
-    every such face on its correct side is needed (checked by the caller)."""
+    every such face on its correct side is needed (checked by the caller). Made lazily: the
+    first split's two sides are nearly always right, and each further construction costs
+    another split or a boolean; a side made once is yielded again as the same object."""
+    # f0 and b1 come from intersections, f1 and b0 from subtractions, which drop faces
+    # lying in the plane when they face the other side. f0 is taken first, one split
+    # instead of two, only when not even a small such face is left in it (strict)
     f0, b0 = man.split_by_plane(n.tolist(), float(-d))
+    yield f0, b0, True
     b1, f1 = man.split_by_plane((-n).tolist(), float(d))
-    # the subtraction results drop faces lying in the plane when they face the other side
-    yield f1, b0
-    yield f0, b0
-    yield f1, b1
+    yield f1, b0, False
+    yield f0, b0, False
+    yield f1, b1, False
     box_b = _halfspace_box(-n, -d, center, radius)
-    yield man - box_b, man ^ box_b
+    yield man - box_b, man ^ box_b, False
     box_f = _halfspace_box(n, d, center, radius)
-    yield man ^ box_f, man - box_f
+    yield man ^ box_f, man - box_f, False
     if shift > 0:  # last resort: it leaves ulp-wide slivers for manifold3d to clean up
-        yield man.split_by_plane(n.tolist(), float(-d + shift))
+        yield (*man.split_by_plane(n.tolist(), float(-d + shift)), False)
 
 
-def _side_ok(kids, n, d, eps, facing):
+class _Side:
+    """One side of a split, judged once however many pairs it appears in: its pieces and
+    slivers, whether its faces in the plane face the right way, its pieces' measures."""
+
+    def __init__(self, man, label, n, d, facing, cfg, strict=False, same=None):
+        self.man = man  # kept: its id() is the memo's key
+        if same is not None:
+            self.kids, self.slivers = same.kids, same.slivers
+        else:
+            self.kids, self.slivers = ([], []) if man.is_empty() else _components(man, label, cfg.min_vol)
+        self._args = (n, d, cfg.eps, facing, 1.0 if strict else FLAP_AREA_RATIO)
+        self._ok, self._counts = None, same._counts if same is not None else None
+        self._cfg = cfg
+
+    @property
+    def ok(self) -> bool:
+        if self._ok is None:
+            self._ok = _side_ok(self.kids, *self._args)
+        return self._ok
+
+    @property
+    def counts(self) -> list:
+        if self._counts is None:
+            self._counts = [_measure(kid.verts, kid.tris, self._cfg.tol, self._cfg.delta) for kid in self.kids]
+        return self._counts
+
+
+def _side_ok(kids, n, d, eps, facing, area_ratio=FLAP_AREA_RATIO):
     """No triangle of these children lies in the plane facing the wrong way (a zero-volume
-    flap left by a coplanar face put on the wrong side)."""
+    flap left by a coplanar face put on the wrong side); only triangles larger than
+    ``area_ratio`` eps^2 count (smaller ones along the cut line have noisy normals)."""
     for v, t, _ in kids:
         dist = np.abs(v @ n + d)
         inplane = (dist[t] <= eps).all(axis=1)
         if inplane.any():
             tn, _, ta = triangle_planes(v, t[inplane])
             # degenerate slivers along the cut line have noisy normals: only real area counts
-            if np.any((facing * (tn @ n) < -0.5) & (ta > eps * eps * FLAP_AREA_RATIO)):
+            if np.any((facing * (tn @ n) < -0.5) & (ta > eps * eps * area_ratio)):
                 return False
     return True
 
@@ -183,25 +216,33 @@ def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow
     # labels of the faces lying in the plane: manifold3d may relabel them as the cut, so
     # the result recovers their provenance geometrically from this list
     inplane = np.unique(labels[inpl])
-    for front, behind in _split_variants(man, n, d, center, radius, shift):
-        kf, sf = ([], []) if front.is_empty() else _components(front, cfg.labels.cut(cut_id, FRONT), min_vol)
-        kb, sb = ([], []) if behind.is_empty() else _components(behind, cfg.labels.cut(cut_id, BEHIND), min_vol)
+    sides = {}
+
+    def side(m, which, facing, strict=False):
+        key = (id(m), strict)
+        if key not in sides:
+            other = sides.get((id(m), not strict))  # the same pieces, judged the other way
+            sides[key] = _Side(m, cfg.labels.cut(cut_id, which), n, d, facing, cfg, strict, other)
+        return sides[key]
+
+    for front, behind, strict in _split_variants(man, n, d, center, radius, shift):
+        F, B = side(front, FRONT, -1.0, strict), side(behind, BEHIND, 1.0)
+        kf, kb = F.kids, B.kids
         if not kf and not kb:
             return None
         if not kf or not kb:
             # one side is a zero-volume sliver (a reflex edge barely above the tolerance):
             # dropping it is progress only when what remains has a smaller measure
-            only = kf or kb
-            if len(only) != 1 or _measure(only[0].verts, only[0].tris, tol, cfg.delta) >= n_reflex:
+            only = F if kf else B
+            if len(only.kids) != 1 or only.counts[0] >= n_reflex:
                 return None
-        if not (_side_ok(kf, n, d, eps, -1.0) and _side_ok(kb, n, d, eps, 1.0)):
+        if not (F.ok and B.ok):
             continue
-        kids = kf + kb
-        counts = [_measure(kid.verts, kid.tris, tol, cfg.delta) for kid in kids]
+        counts = F.counts + B.counts
         worst = max(counts)
         if worst > n_reflex or (worst == n_reflex and not allow_equal):
             continue
-        return kids, counts, inplane, sf + sb
+        return kf + kb, counts, inplane, F.slivers + B.slivers
     return None
 
 
