@@ -371,7 +371,8 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     (a concatenation of the levels), and Tarjan's SCC on the cells left at a stall,
     its components emitted in topological order, each cyclic one contiguously."""
     kind, v = view_vector(eye, direction)
-    h = np.r_[v, 1.0] if kind == "eye" else np.r_[-v, 0.0]
+    h = np.empty(4)  # (not np.r_: per view every microsecond of Python shows on 10k-tet meshes)
+    h[:3], h[3] = (v, 1.0) if kind == "eye" else (-v, 0.0)
     seq, spans, n_levels, _, sgn, order = native_kernel(graph).sort(h)
     return _resolved(graph, sgn, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,
                      n_levels, kernel="native", order=None if len(spans) else order, spans=spans)
