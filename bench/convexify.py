@@ -7,6 +7,7 @@ placement) with the checker's results; and time against boundary-face count.
     .venv/bin/python bench/convexify.py [--quick] [--meshes comb,fire_room] [--ks 1,5,10,20]
         [--check] [--sweep N] [--no-scaling] [--no-samples]
     .venv/bin/python bench/convexify.py --kernels gears,fea_bracket_kiefer,comb   (native against numpy)
+    .venv/bin/python bench/convexify.py --splits gears,fea_bracket_kiefer   (lazy splits against eager ones)
 """
 from __future__ import annotations
 
@@ -159,11 +160,41 @@ def kernels(names, k: int = 20):
         print(json.dumps(row), flush=True)
 
 
+def splits(names, k: int = 20, rounds: int = 3):
+    """The lazy splits (cutting.LAZY_SPLITS, the default: the second split only when the
+    first one's sides fail) against both splits made up front for every cut (the previous
+    way), alternated ``rounds`` times per mesh on the compiled kernels: cells and the best
+    seconds of each, eager / lazy. The cells differ (another split's triangulation of the
+    cut changes the candidates drawn after it)."""
+    from tetra_convexify.core.convexify import cutting
+
+    for name in names:
+        mesh = load_sample("gears", 2) if name == "gears" else load_real(name)
+        row = {"mesh": name, "tets": mesh.n_tets, "k": k}
+        times = {"lazy": [], "eager": []}
+        try:
+            for _ in range(rounds):
+                for mode in times:
+                    cutting.LAZY_SPLITS = mode == "lazy"
+                    t = time.perf_counter()
+                    conv = convexify(mesh, candidates=k, seed=0)
+                    times[mode].append(time.perf_counter() - t)
+                    row[mode] = {"cells": conv.n_cells, "cuts": conv.cuts}
+        finally:
+            cutting.LAZY_SPLITS = True
+        for mode, t in times.items():
+            row[mode]["seconds"] = [round(x, 2) for x in t]
+        row["eager_over_lazy"] = round(min(times["eager"]) / min(times["lazy"]), 2)
+        print(json.dumps(row), flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--kernels", default=None, metavar="MESHES",
                     help="only compare the compiled kernels with the numpy path on these meshes (gears = the "
                          "size-2 sample, or real mesh names), k = 20")
+    ap.add_argument("--splits", default=None, metavar="MESHES",
+                    help="only compare the lazy splits with both splits made up front (the previous way), k = 20")
     ap.add_argument("--quick", action="store_true", help="k=20 only, fire_room and small samples")
     ap.add_argument("--meshes", default=None, help="comma list of real meshes")
     ap.add_argument("--ks", default="1,5,10,20")
@@ -177,6 +208,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.kernels:
         kernels([m for m in a.kernels.split(",") if m])
+        return
+    if a.splits:
+        splits([m for m in a.splits.split(",") if m])
         return
     ks = [20] if a.quick else [int(x) for x in a.ks.split(",")]
     hs = tuple(a.heuristics.split(","))

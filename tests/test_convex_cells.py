@@ -174,15 +174,21 @@ def test_a_slab_whose_objected_plane_makes_it_worse_is_cut_by_a_plane_along_its_
     assert total == pytest.approx(surface_volume(v, tris), rel=1e-6)
 
 
+@pytest.mark.parametrize("lazy", [True, False], ids=["lazy splits", "both splits"])
 @pytest.mark.parametrize("shape", ["L", "comb", "stairs"])
-def test_a_cut_through_a_face_plane_puts_every_face_in_that_plane_on_its_side(shape):
+def test_a_cut_through_a_face_plane_puts_every_face_in_that_plane_on_its_side(shape, lazy, monkeypatch):
     """_try_cut by the plane of each of a piece's own triangles, both orientations (the
     planes the cutting loop tries: every one holds faces of the piece). The first split's
-    sides are taken only when they pass, further constructions made only when needed: what
-    comes back must still have each part on its side of the plane, no face lying in the
-    plane facing its own part's outside (a flap), however small, and the parts' volumes
-    (with slivers) adding up to the piece's."""
+    sides are taken only when they pass, further constructions made only when needed (or,
+    as the bench's baseline, both splits up front): what comes back must still have each
+    part on its side of the plane, no face lying in the plane facing its own part's outside
+    (a flap), however small, and the parts' volumes (with slivers) adding up to the
+    piece's."""
     import manifold3d
+
+    from tetra_convexify.core.convexify import cutting
+
+    monkeypatch.setattr(cutting, "LAZY_SPLITS", lazy)
 
     from tetra_convexify.core.convexify.cutting import CutSettings, _try_cut
     from tetra_convexify.core.convexify.labels import BEHIND, FRONT, LabelScheme, Piece

@@ -48,6 +48,9 @@ LAST_RESORT_CUTS = 64  # cuts of one stuck piece by its own planes in the repair
 LAST_RESORT_TRIES = 256  # planes tried in all for one stuck piece (a bound on its cost)
 
 
+LAZY_SPLITS = True   # one split for most cuts; False: both splits up front, as before (bench/convexify.py --splits)
+
+
 FLAP_AREA_RATIO = 1e8  # an in-plane triangle larger than this times snap^2 is a real face, not debris
 PARALLEL_NORM = 1e-9   # |z x n| below this: n is along z (unit vectors)
 DEGENERATE_NORM = 1e-12  # |n1 - n2| below this: the two unit normals agree, no bisector
@@ -103,7 +106,8 @@ def _split_variants(man, n, d, center, radius, shift=0.0):
     # lying in the plane when they face the other side. f0 is taken first, one split
     # instead of two, only when not even a small such face is left in it (strict)
     f0, b0 = man.split_by_plane(n.tolist(), float(-d))
-    yield f0, b0, True
+    if LAZY_SPLITS:
+        yield f0, b0, True
     b1, f1 = man.split_by_plane((-n).tolist(), float(d))
     yield f1, b0, False
     yield f0, b0, False
