@@ -3,6 +3,7 @@ float64 error bound) even where manifold3d's QuickHull returns a folded mesh."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tetra_convexify.core.geometry.hull import convex_hull
 from tetra_convexify.core.geometry.surfaces import surface_volume
@@ -51,3 +52,24 @@ def test_hull_of_a_cube_with_inner_points():
     pts = np.concatenate([c, np.random.default_rng(0).random((50, 3))])
     hv, ht = convex_hull(pts)
     assert len(hv) == 8 and abs(surface_volume(hv, ht) - 1.0) < 1e-14
+
+
+def test_hull_of_a_nearly_flat_sheet_winds_once_and_matches_quickhull():
+    """402 vertices of one imaginary cell of comb (k = 20; the comb mesh is VTKData's,
+    BSD-3-style, originally NASA): a sheet 0.35 of the diagonal long and about 1e-3 of it
+    thick. QuickHull misses 58 of them (within its epsilon) and inserting those folded the
+    surface over itself: it wound twice round the points' mean and its volume was 1.56
+    times the hull's, so the checker called a convex cell non-convex. Checked against
+    manifold3d's QuickHull volume, which misses only points within its epsilon of the hull
+    (so at most a sliver less), and by brute force: every point behind every face."""
+    from tetra_convexify.core.geometry.surfaces import winding_number
+    import manifold3d
+    from pathlib import Path
+
+    pts = np.load(Path(__file__).parent / "data" / "comb_sheet_points.npy")
+    hv, ht = convex_hull(pts)
+    assert abs(winding_number(hv, ht, pts.mean(axis=0)) - 1.0) < 1e-6
+    quick = manifold3d.Manifold.hull_points(pts).volume()
+    assert surface_volume(hv, ht) == pytest.approx(quick, rel=1e-4)
+    diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    assert _max_front(pts, hv, ht) <= 1e-9 * diag  # sliver faces of a thin sheet: noisy planes

@@ -153,6 +153,7 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     tris = np.asarray(mesh.tri_verts, dtype=np.int64)
     if len(tris) == 0:
         return verts[:0], tris
+    quick = (verts, tris)
     # determinants about the box centre, so that coordinates far from 0 cost no precision
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre = 0.5 * (lo + hi)
@@ -174,6 +175,39 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cand = np.flatnonzero(_beyond(q, *planes))
     if len(cand) == 0:
         return verts, tris
+    out = _insert_missed(verts, hv, tris, pts, q, cand, rtol)
+    if not _winds_once(out[0] - centre, out[1], q):
+        # an insertion folded the surface over itself (seen on a sheet of nearly coplanar
+        # points: it wound twice round its inside, its "volume" 1.56 times the hull's); build
+        # it from scratch, and if that folds too keep QuickHull's surface (which misses
+        # points within its epsilon)
+        start = _extreme_tetrahedron(q)
+        if start is not None:
+            t0 = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]], dtype=np.int64)
+            rest = np.setdiff1d(np.arange(len(pts)), start)
+            c0 = rest[_beyond(q[rest], *_face_planes(q[start], t0, rtol))]
+            try:
+                again = _insert_missed(pts[start], q[start], t0, pts, q, c0, rtol)
+            except ValueError:
+                again = None
+            if again is not None and _winds_once(again[0] - centre, again[1], q):
+                return again
+        return quick
+    return out
+
+
+def _winds_once(hv: np.ndarray, tris: np.ndarray, q: np.ndarray) -> bool:
+    """Whether the closed surface (hv, tris) winds once round the points' mean (inside the
+    hull of points q; a surface folded over itself winds twice there)."""
+    from .surfaces import winding_number  # (surfaces imports this module's users, not this)
+
+    return abs(winding_number(hv, tris, q.mean(axis=0)) - 1.0) < 0.5
+
+
+def _insert_missed(verts, hv, tris, pts, q, cand, rtol):
+    """Beneath-beyond insertion of the points cand (indices into pts / q, the points about
+    the box centre) into the hull (verts, tris; hv = verts about the centre), farthest first,
+    until no point is beyond a face: (vertices, triangles)."""
     # insert the missed points one at a time (a few dozen on real meshes); each stays a vertex
     exact = np.concatenate([verts, pts[cand]])  # original coordinates, bit for bit
     hv = np.concatenate([hv, q[cand]])
