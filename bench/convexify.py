@@ -172,6 +172,7 @@ def splits(names, k: int = 20, rounds: int = 3):
         mesh = load_sample("gears", 2) if name == "gears" else load_real(name)
         row = {"mesh": name, "tets": mesh.n_tets, "k": k}
         times = {"lazy": [], "eager": []}
+        before = cutting.LAZY_SPLITS
         try:
             for _ in range(rounds):
                 for mode in times:
@@ -181,7 +182,7 @@ def splits(names, k: int = 20, rounds: int = 3):
                     times[mode].append(time.perf_counter() - t)
                     row[mode] = {"cells": conv.n_cells, "cuts": conv.cuts}
         finally:
-            cutting.LAZY_SPLITS = True
+            cutting.LAZY_SPLITS = before
         for mode, t in times.items():
             row[mode]["seconds"] = [round(x, 2) for x in t]
         row["eager_over_lazy"] = round(min(times["eager"]) / min(times["lazy"]), 2)

@@ -122,23 +122,19 @@ def _split_variants(man, n, d, center, radius, shift=0.0):
 
 class _Side:
     """One side of a split, judged once however many pairs it appears in: its pieces and
-    slivers, whether its faces in the plane face the right way, its pieces' measures."""
+    slivers, its pieces' measures, and whether its faces in the plane face the right way
+    (plainly, or strictly: counting even small such faces)."""
 
-    def __init__(self, man, label, n, d, facing, cfg, strict=False, same=None):
+    def __init__(self, man, label, n, d, facing, cfg):
         self.man = man  # kept: its id() is the memo's key
-        if same is not None:
-            self.kids, self.slivers = same.kids, same.slivers
-        else:
-            self.kids, self.slivers = ([], []) if man.is_empty() else _components(man, label, cfg.min_vol)
-        self._args = (n, d, cfg.eps, facing, 1.0 if strict else FLAP_AREA_RATIO)
-        self._ok, self._counts = None, same._counts if same is not None else None
-        self._cfg = cfg
+        self.kids, self.slivers = ([], []) if man.is_empty() else _components(man, label, cfg.min_vol)
+        self._args = (n, d, cfg.eps, facing)
+        self._ok, self._counts, self._cfg = {}, None, cfg
 
-    @property
-    def ok(self) -> bool:
-        if self._ok is None:
-            self._ok = _side_ok(self.kids, *self._args)
-        return self._ok
+    def ok(self, strict: bool = False) -> bool:
+        if strict not in self._ok:
+            self._ok[strict] = _side_ok(self.kids, *self._args, 1.0 if strict else FLAP_AREA_RATIO)
+        return self._ok[strict]
 
     @property
     def counts(self) -> list:
@@ -196,7 +192,7 @@ def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow
     (a side is empty, faces in the plane end up on the wrong side, or some child does not
     have a smaller measure; with ``allow_equal`` an equal one is accepted)."""
     verts, tris, labels = piece
-    eps, tol, min_vol, radius = cfg.eps, cfg.tol, cfg.min_vol, cfg.radius
+    eps, radius = cfg.eps, cfg.radius
     n, d = plane[:3], plane[3]
     dist = verts @ n + d
     snap = np.abs(dist) <= eps
@@ -222,15 +218,13 @@ def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow
     inplane = np.unique(labels[inpl])
     sides = {}
 
-    def side(m, which, facing, strict=False):
-        key = (id(m), strict)
-        if key not in sides:
-            other = sides.get((id(m), not strict))  # the same pieces, judged the other way
-            sides[key] = _Side(m, cfg.labels.cut(cut_id, which), n, d, facing, cfg, strict, other)
-        return sides[key]
+    def side(m, which, facing):
+        if id(m) not in sides:
+            sides[id(m)] = _Side(m, cfg.labels.cut(cut_id, which), n, d, facing, cfg)
+        return sides[id(m)]
 
     for front, behind, strict in _split_variants(man, n, d, center, radius, shift):
-        F, B = side(front, FRONT, -1.0, strict), side(behind, BEHIND, 1.0)
+        F, B = side(front, FRONT, -1.0), side(behind, BEHIND, 1.0)
         kf, kb = F.kids, B.kids
         if not kf and not kb:
             return None
@@ -240,7 +234,7 @@ def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow
             only = F if kf else B
             if len(only.kids) != 1 or only.counts[0] >= n_reflex:
                 return None
-        if not (F.ok and B.ok):
+        if not (F.ok(strict) and B.ok()):
             continue
         counts = F.counts + B.counts
         worst = max(counts)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .surfaces import winding_number
 from .tolerance import TINY
 from .triangles import triangle_normals
 
@@ -164,14 +165,12 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if _beyond(hv, *planes).any():
         # QuickHull's output is not convex (seen on small cells of nearly coplanar points):
         # build the hull from scratch, beneath-beyond from a tetrahedron of extreme points
-        start = _extreme_tetrahedron(q)
+        start = _tetrahedron_start(pts, q, rtol)
         if start is None:
             raise ValueError("convex hull: the points are coplanar")
-        verts, hv = pts[start], q[start]
-        tris = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]], dtype=np.int64)
-        rest = np.setdiff1d(np.arange(len(pts)), start)
-        cand = rest[_beyond(q[rest], *_face_planes(hv, tris, rtol))]
+        verts, hv, tris, cand = start
     else:
+        start = None  # the start from scratch is left for a fold below
         cand = np.flatnonzero(_beyond(q, *planes))
     if len(cand) == 0:
         return verts, tris
@@ -180,14 +179,11 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # an insertion folded the surface over itself (seen on a sheet of nearly coplanar
         # points: it wound twice round its inside, its "volume" 1.56 times the hull's); build
         # it from scratch, and if that folds too keep QuickHull's surface (which misses
-        # points within its epsilon)
-        start = _extreme_tetrahedron(q)
+        # points within its epsilon); a hull already from scratch would fold the same way
+        start = _tetrahedron_start(pts, q, rtol) if start is None else None
         if start is not None:
-            t0 = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]], dtype=np.int64)
-            rest = np.setdiff1d(np.arange(len(pts)), start)
-            c0 = rest[_beyond(q[rest], *_face_planes(q[start], t0, rtol))]
             try:
-                again = _insert_missed(pts[start], q[start], t0, pts, q, c0, rtol)
+                again = _insert_missed(*start[:3], pts, q, start[3], rtol)
             except ValueError:
                 again = None
             if again is not None and _winds_once(again[0] - centre, again[1], q):
@@ -196,11 +192,21 @@ def convex_hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out
 
 
+def _tetrahedron_start(pts, q, rtol):
+    """The start of a hull from scratch: (vertices, the same about the centre, triangles,
+    indices of the points beyond it) of a tetrahedron of extreme points, or None when the
+    points are coplanar."""
+    start = _extreme_tetrahedron(q)
+    if start is None:
+        return None
+    tris = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]], dtype=np.int64)
+    rest = np.setdiff1d(np.arange(len(pts)), start)
+    return pts[start], q[start], tris, rest[_beyond(q[rest], *_face_planes(q[start], tris, rtol))]
+
+
 def _winds_once(hv: np.ndarray, tris: np.ndarray, q: np.ndarray) -> bool:
     """Whether the closed surface (hv, tris) winds once round the points' mean (inside the
     hull of points q; a surface folded over itself winds twice there)."""
-    from .surfaces import winding_number  # (surfaces imports this module's users, not this)
-
     return abs(winding_number(hv, tris, q.mean(axis=0)) - 1.0) < 0.5
 
 
