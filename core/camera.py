@@ -201,11 +201,13 @@ def view_vector(eye=None, direction=None):
     """Validate the view: returns (kind, vector) with kind 'eye' or 'direction'."""
     if (eye is None) == (direction is None):
         raise ValueError("give exactly one of eye (perspective) or direction (orthographic)")
+    # scalar checks on the three floats: called per view and per sort, where numpy's
+    # isfinite/all/norm on a 3-vector cost about 15 us (norm's own formula: sqrt(v . v))
     v = np.asarray(eye if eye is not None else direction, dtype=np.float64).ravel()
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
+    if v.shape != (3,) or not all(map(math.isfinite, v.tolist())):
         raise ValueError(f"view {'eye' if eye is not None else 'direction'} must be 3 finite numbers, got {v}")
     if direction is not None:
-        norm = np.linalg.norm(v)
+        norm = math.sqrt(float(v.dot(v)))
         if norm == 0:
             raise ValueError("view direction must not be zero")
         v = v / norm

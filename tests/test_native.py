@@ -130,7 +130,13 @@ def check_sort_view(n, src, dst, d):
     np.cumsum(np.bincount(owner, minlength=n), out=ptr[1:])
     m = len(src)
     he = native.half_edges(ptr, np.where(by < m, by, by - m), np.concatenate([dst, src])[by], by < m)
-    seq, spans, levels, left, sgn = native.sort_view(n, ptr, he, src, dst, plane, np.array([0, 0, 0, 1.0]))
+    h = np.array([0, 0, 0, 1.0])
+    # the queue's two loops (with branches when imaginary rows hold under a twentieth of the
+    # half-edges, here all nodes counted as tets; branch-free otherwise, here none) agree
+    seq, spans, levels, left, sgn, _ = native.sort_view(n, ptr, he, src, dst, plane, h, n_tets=n)
+    other = native.sort_view(n, ptr, he, src, dst, plane, h, n_tets=0)
+    for a, z in zip((seq, spans, levels, left, sgn), other):
+        assert np.array_equal(a, z)
     assert sorted(seq.tolist()) == list(range(n))
     b = np.where(sgn > 0, src, dst)[sgn != 0]
     f = np.where(sgn > 0, dst, src)[sgn != 0]

@@ -327,6 +327,19 @@ def _pair_inputs(graph: SortGraph, src):
     return c
 
 
+def order_spans(graph: SortGraph, s: np.ndarray, seq: np.ndarray, spans: np.ndarray, eye=None, direction=None):
+    """order_groups on the compiled path, for groups given as spans (g, 2) of seq (the
+    native sort's output: no group arrays are made). Returns (seq, groups still cyclic)."""
+    src = graph.__dict__.get("_tet_source")
+    if src is None or not len(spans):
+        return seq, [seq[a:b] for a, b in spans]
+    kind, v = view_vector(eye, direction)
+    eye, direction = (v, None) if kind == "eye" else (None, v)
+    pts, tol, bmask, tets32 = _pair_inputs(graph, src)
+    sg = s if s.dtype == np.int8 else np.sign(s).astype(np.int8)
+    return native_kernel(graph).order_groups(sg, seq, spans, tets32, pts, bmask, eye, direction, tol)
+
+
 def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: list, eye=None, direction=None,
                  max_group: int = MAX_GROUP, spans=None):
     """Reorder the tets of each cyclic group of the sort exactly; only what really cycles
@@ -355,8 +368,7 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
             lens = np.array([len(g) for g in node_groups])
             starts = np.minimum.reduceat(pos[np.concatenate(node_groups)], np.r_[0, np.cumsum(lens)[:-1]])
             spans = np.stack([starts, starts + lens], axis=1)
-        sg = s if s.dtype == np.int8 else np.sign(s).astype(np.int8)
-        return native_kernel(graph).order_groups(sg, seq, spans, tets32, pts, bmask, eye, direction, tol)
+        return order_spans(graph, s, seq, spans, eye, direction)
     nodes = np.concatenate(node_groups).astype(np.int64)
     gi = np.repeat(np.arange(len(node_groups)), [len(g) for g in node_groups])
     tet = nodes < m

@@ -1,6 +1,21 @@
 /* The per-view visibility sort (needs scc.c: included after it by kernels.c). */
 #include "common.h"
 
+/* the wavefront jumps across memory: fetch the rows of the nodes a few pops ahead in
+ * queue Q (head, tail, ptr, he, out in scope) */
+#if defined(__GNUC__) || defined(__clang__)
+#define TC_PREFETCH_ROWS(Q) do { \
+        if (head + 16 < tail) __builtin_prefetch(&ptr[(Q)[head + 16]]); \
+        if (head + 8 < tail) { \
+            int32_t w_ = ptr[(Q)[head + 8]]; \
+            __builtin_prefetch(&he[2 * w_]); \
+            __builtin_prefetch(&out[w_]); \
+        } \
+    } while (0)
+#else
+#define TC_PREFETCH_ROWS(Q) do { } while (0)
+#endif
+
 /* order (n_tets, optional): the tets of seq (nodes below n_tets), in seq's order */
 static void tc_tets_of(const int32_t *seq, int32_t n, int32_t n_tets, int64_t *order) {
     if (!order) return;
@@ -44,33 +59,57 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
         int32_t c = 0;
         for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
             int32_t code = he[2 * k + 1];
-            int8_t s = (code & 1) ? (int8_t)-sgn[code >> 1] : sgn[code >> 1];
+            int32_t f = -(code & 1); /* 0, or -1 to negate the sign: u is the interface's dst */
+            int32_t s = ((int32_t)sgn[code >> 1] ^ f) - f;
             c += s < 0; /* the neighbour is behind u */
             out[k] = (uint8_t)((s > 0) | ((s < 0) << 1)); /* 1: successor, 2: predecessor */
         }
         indeg[u] = c;
-        if (c == 0) seq[tail++] = u;
+        seq[tail] = u; /* branch-free: tail <= u here, so the slot exists */
+        tail += c == 0;
     }
     /* Kahn with a FIFO queue: the queue is the order, and it is a concatenation of the
-     * levels (a node enters when its last predecessor, of the current level, leaves) */
+     * levels (a node enters when its last predecessor, of the current level, leaves).
+     * Two loops giving the same queue: with branches, and branch-free (whether a half-edge
+     * is out and whether its node becomes free are data). Measured (bench/sort_kahn.py),
+     * branches win by 1.05 to 1.2 times on the tets' graphs of comb and fire_room and on
+     * the voxel tunnels, whose imaginary rows hold at most 3% of the half-edges, and lose
+     * by 1.04 to 1.36 times on the convexified samples and fea_bracket (7% to 33%): a
+     * twentieth of the half-edges in imaginary rows picks the loop. */
     int32_t head = 0, levels = 0;
-    while (head < tail) {
-        int32_t level_end = tail;
-        levels++;
-        for (; head < level_end; head++) {
-            int32_t u = seq[head];
-#if defined(__GNUC__) || defined(__clang__)
-            /* the wavefront jumps across memory: fetch the rows of nodes a few pops ahead */
-            if (head + 16 < tail) __builtin_prefetch(&ptr[seq[head + 16]]);
-            if (head + 8 < tail) {
-                int32_t w = ptr[seq[head + 8]];
-                __builtin_prefetch(&he[2 * w]);
-                __builtin_prefetch(&out[w]);
+    const int64_t he_total = ptr[n], he_imag = (int64_t)ptr[n] - ptr[n_tets];
+    if (20 * he_imag < he_total) {
+        while (head < tail) {
+            int32_t level_end = tail;
+            levels++;
+            for (; head < level_end; head++) {
+                int32_t u = seq[head];
+                TC_PREFETCH_ROWS(seq);
+                for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++)
+                    if ((out[k] & 1) && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
             }
-#endif
-            for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++)
-                if ((out[k] & 1) && --indeg[he[2 * k]] == 0) seq[tail++] = he[2 * k];
         }
+    } else {
+        /* kq: the queue with a spare slot for the unconditional store */
+        int32_t *kq = (int32_t *)malloc(sizeof(int32_t) * ((size_t)n + 1));
+        if (!kq) { free(indeg); free(out); return TC_ENOMEM; }
+        memcpy(kq, seq, sizeof(int32_t) * (size_t)tail);
+        while (head < tail) {
+            int32_t level_end = tail;
+            levels++;
+            for (; head < level_end; head++) {
+                int32_t u = kq[head];
+                TC_PREFETCH_ROWS(kq);
+                for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
+                    int32_t v = he[2 * k], o = out[k] & 1, d = indeg[v] - o;
+                    indeg[v] = d;
+                    kq[tail] = v;
+                    tail += o & (d == 0);
+                }
+            }
+        }
+        memcpy(seq, kq, sizeof(int32_t) * (size_t)tail);
+        free(kq);
     }
     int32_t left = n - tail;
     if (left == 0) {
