@@ -4,7 +4,7 @@ seconds and the checker's problems per mesh x k x variant. The SPX proxy
 SPX mesh) is the default mesh; ``spx_like`` is an unstructured one made by gmsh
 (bench/make_spx_like.py), whose curved walls are far harder to convexify.
 
-    .venv/bin/python bench/convexify_variants.py [--meshes proxy,gears,fea_bracket_kiefer,comb]
+    .venv/bin/python bench/convexify_variants.py [--meshes proxy,gears,fea_bracket_kiefer,comb,PATH.off]
         [--ks 1,5,10,20] [--variants paper,ours,look2] [--check]
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import json
 import time
 from pathlib import Path
 
-from tetra_convexify.core.convexify.check import check_convexification
+from tetra_convexify.core.convexify.check import check_convexification, nonconvex_summary
 from tetra_convexify.core.convexify.cutting import convexify
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -42,6 +42,8 @@ def load(name):
         from tetra_convexify.sample_scenes.generators import make_gears
         return make_gears(size=2)
     from tetra_convexify.core.mesh.readers import read_mesh
+    if Path(name).suffix in (".off", ".vtu", ".vtk", ".msh"):  # a mesh file's path
+        return read_mesh(Path(name))
     return read_mesh(DATA / name / f"{name}.off")
 
 
@@ -64,6 +66,7 @@ def main(argv=None):
                        "seconds": round(time.perf_counter() - t, 1)}
                 if a.check:
                     row["problems"] = check_convexification(mesh, conv)
+                    row["nonconvex"] = nonconvex_summary(mesh, conv)
                 print(json.dumps(row), flush=True)
 
 

@@ -60,15 +60,16 @@ def source_stamp() -> str:
     return h.hexdigest()[:16]
 
 
-def compile_library(plat: str, out: Path) -> Path:
-    """Compile the library for Blender platform ``plat`` into ``out`` (atomically)."""
+def compile_library(plat: str, out: Path, src: Path = SRC) -> Path:
+    """Compile the library for Blender platform ``plat`` into ``out`` (atomically); ``src``:
+    another copy of kernels.c (bench/sort_ab.py builds an earlier revision's)."""
     target, _, _ = TARGETS[plat]
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     cache = ROOT / ".cache" / "zig"
     env = {**os.environ, "ZIG_GLOBAL_CACHE_DIR": str(cache), "ZIG_LOCAL_CACHE_DIR": str(cache)}
-    cmd = [sys.executable, "-m", "ziglang", "cc", "-target", target, *CFLAGS, "-o", str(tmp), str(SRC)]
+    cmd = [sys.executable, "-m", "ziglang", "cc", "-target", target, *CFLAGS, "-o", str(tmp), str(src)]
     try:
         res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     except FileNotFoundError as e:
@@ -78,7 +79,7 @@ def compile_library(plat: str, out: Path) -> Path:
         msg = (res.stderr or res.stdout).strip()
         if "No module named ziglang" in msg:
             msg = "the ziglang package is not installed (pinned in requirements-dev.txt)"
-        raise NativeBuildError(f"compiling {SRC.name} for {plat} ({target}) failed:\n{msg[-3000:]}")
+        raise NativeBuildError(f"compiling {src} for {plat} ({target}) failed:\n{msg[-3000:]}")
     for ext in (".lib", ".pdb"):  # the Windows import library and debug file: never used
         (out.parent / (SRC.stem + ext)).unlink(missing_ok=True)
     os.replace(tmp, out)
