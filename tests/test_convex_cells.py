@@ -232,3 +232,69 @@ def test_a_cut_through_a_face_plane_puts_every_face_in_that_plane_on_its_side(sh
             # the cut's new faces carry the label of this part's side
             assert not np.any(k.labels == cfg.labels.cut(0, BEHIND if front else FRONT))
     assert cuts >= 2
+
+
+def test_a_sheet_convex_to_the_tolerance_but_not_to_its_hull_is_cut_until_every_part_is():
+    """A cell of an unstructured channel cylinder (bench/make_spx_like.py, seed 1, k = 5;
+    25 vertices): a sheet 7e-6 of the diagonal thick between a cut face and boundary
+    triangles that bend by less than the reflex tolerance. The exact test at that tolerance
+    passes it, yet its exact hull is 7% larger than it (a consumer taking hulls sees a
+    non-convex body). The hull repair cuts it at the strict tolerance: every part's exact
+    hull then matches it, the volumes add up, and the new faces carry this run's cut labels."""
+    from tetra_convexify.core.convexify.cutting import CutSettings, _hull_repair, _Progress, nonconvex_pieces
+    from tetra_convexify.core.convexify.labels import LabelScheme, Piece
+    from tetra_convexify.core.geometry.hull import convex_hull
+    from tetra_convexify.core.geometry.surfaces import surface_volume
+
+    z = np.load(Path(__file__).parent / "data" / "sheet_cell.npz")
+    piece = Piece(z["verts"], z["tris"], z["labels"])
+    scale, tol = float(z["scale"]), float(z["tol"])
+
+    def excess(c):  # our exact hull: independent of the QuickHull the repair asks
+        hv, ht = convex_hull(c.verts)
+        return surface_volume(hv, ht) - surface_volume(c.verts, c.tris)
+
+    vol = surface_volume(piece.verts, piece.tris)
+    assert not nonconvex_pieces([piece], tol).any()  # convex by the exact test at the tolerance
+    assert excess(piece) > 0.05 * vol and excess(piece) > 1e-9 * scale ** 3
+    labels = LabelScheme(int(z["n_boundary"]), int(z["n_container"]))
+    cfg = CutSettings(tol=tol, eps=float(z["eps"]), min_vol=0.0, radius=float(z["radius"]), labels=labels, delta=tol)
+    old = labels.is_cut(piece.labels)
+    first = int(labels.cut_id(piece.labels[old]).max()) + 1  # the run's cuts so far: new ids follow
+    run = _Progress(n_cuts=first)
+    loop = dict(rng=np.random.default_rng(0), k=5, reflex_bonus=True, lookahead=1, max_elongation=None,
+                progress=None, should_cancel=None, total=vol)
+    cells, _, left = _hull_repair([piece], cfg, run, loop, scale)
+    assert left == 0 and len(cells) >= 2 and run.n_cuts > first
+    for c in cells:
+        v = surface_volume(c.verts, c.tris)
+        assert v > 0 and (excess(c) <= 1e-3 * v or excess(c) <= 1e-9 * scale ** 3)
+        new = ~np.isin(c.labels, piece.labels)
+        assert np.all(labels.is_cut(c.labels[new]))
+        assert np.all((labels.cut_id(c.labels[new]) >= first) & (labels.cut_id(c.labels[new]) < run.n_cuts))
+    assert sum(surface_volume(c.verts, c.tris) for c in cells) == pytest.approx(vol, rel=1e-9)
+
+
+@pytest.mark.parametrize("lazy", [True, False])
+def test_a_cut_whose_first_split_drops_a_region_by_the_plane_keeps_the_pieces_volume(lazy, monkeypatch):
+    """A piece of an unstructured channel cylinder (bench/make_spx_like.py, seed 1, k = 20,
+    the paper's score; 250 triangles, 4 of them in the plane) and the plane the loop chose
+    for it: the first split's behind side passes the face checks but lacks 0.18% of the
+    piece (a region next to the faces in the plane, whose boundary triangles were then
+    left uncovered). The accepted cut's parts and slivers must hold the piece's volume."""
+    from tetra_convexify.core.convexify import cutting
+    from tetra_convexify.core.convexify.cutting import CutSettings, _measure, _try_cut
+    from tetra_convexify.core.convexify.labels import LabelScheme, Piece
+    from tetra_convexify.core.geometry.surfaces import surface_volume
+
+    monkeypatch.setattr(cutting, "LAZY_SPLITS", lazy)
+    z = np.load(Path(__file__).parent / "data" / "volume_drop_cut.npz")
+    piece = Piece(z["verts"], z["tris"], z["labels"])
+    tol = float(z["tol"])
+    cfg = CutSettings(tol=tol, eps=float(z["eps"]), min_vol=0.0, radius=float(z["radius"]),
+                      labels=LabelScheme(int(z["n_boundary"]), int(z["n_container"])))
+    result = _try_cut(piece, z["plane"], cfg, _measure(piece.verts, piece.tris, tol), int(z["cut_id"]))
+    assert result is not None
+    kids, _, _, slivers = result
+    held = sum(surface_volume(k.verts, k.tris) for k in kids) + sum(surface_volume(s[0], s[1]) for s in slivers)
+    assert held == pytest.approx(surface_volume(piece.verts, piece.tris), rel=1e-9)

@@ -21,7 +21,8 @@ from .exterior import Exterior, exterior_volume
 from .labels import BEHIND, FRONT, LabelScheme, Piece
 from ..geometry.manifold_io import group_shells, to_manifold
 from ..geometry.surfaces import concatenate_pieces, hole_triangles, surface_volume
-from ..geometry.tolerance import REFLEX_RTOL, SNAP_RTOL, TINY, Tolerance  # noqa: F401 (re-exported)
+from ..geometry.tolerance import (HULL_EXCESS_RATIO, HULL_EXCESS_RTOL, REFLEX_RTOL, SNAP_RTOL,  # noqa: F401 (re-exported)
+                                  STRICT_RATIO, TINY, VOLUME_RTOL, Tolerance)
 from ..geometry.triangles import triangle_planes
 from ..geometry.convexity import cells_beyond, surface_violations
 from .result import Convexification
@@ -128,6 +129,7 @@ class _Side:
     def __init__(self, man, label, n, d, facing, cfg):
         self.man = man  # kept: its id() is the memo's key
         self.kids, self.slivers = ([], []) if man.is_empty() else _components(man, label, cfg.min_vol)
+        self.volume = 0.0 if man.is_empty() else man.volume()  # kids and slivers together
         self._args = (n, d, cfg.eps, facing)
         self._ok, self._counts, self._cfg = {}, None, cfg
 
@@ -212,11 +214,12 @@ def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow
             mag = np.abs(v[fv] @ n).max() + abs(d)
             shift = max(float(r.max()), 0.0) + 16 * np.finfo(float).eps * mag
     man = to_manifold(v, tris, labels)
+    vol = man.volume()
     center = v.mean(axis=0)
     # labels of the faces lying in the plane: manifold3d may relabel them as the cut, so
     # the result recovers their provenance geometrically from this list
     inplane = np.unique(labels[inpl])
-    sides = {}
+    sides, area = {}, None
 
     def side(m, which, facing):
         if id(m) not in sides:
@@ -236,6 +239,16 @@ def _try_cut(piece: Piece, plane, cfg: CutSettings, n_reflex, cut_id: int, allow
                 return None
         if not (F.ok(strict) and B.ok()):
             continue
+        # a construction can drop a real region next to faces lying in the plane (met on a
+        # gmsh cylinder: 0.18% of a piece, its boundary triangles then uncovered): the two
+        # sides must hold the piece's volume, to rounding or to what moving its surface by
+        # the snap distance changes (a thin piece's rounding is a larger share of it)
+        err = abs(F.volume + B.volume - vol)
+        if err > VOLUME_RTOL * vol:
+            if area is None:
+                area = float(triangle_planes(v, tris)[2].sum())
+            if err > eps * area:
+                continue
         counts = F.counts + B.counts
         worst = max(counts)
         if worst > n_reflex or (worst == n_reflex and not allow_equal):
@@ -520,6 +533,44 @@ def _repair(cells, cfg: CutSettings, run: _Progress, loop: dict):
     return fixed, merged
 
 
+def hull_excess(piece: Piece, scale: float) -> bool:
+    """Whether the convex hull of ``piece`` exceeds it by more than HULL_EXCESS_RATIO of its
+    volume and HULL_EXCESS_RTOL of ``scale`` cubed (manifold3d's QuickHull, whose epsilon
+    only drops points a hull-taking consumer would drop too)."""
+    import manifold3d
+
+    vol = surface_volume(piece.verts, piece.tris)
+    excess = manifold3d.Manifold.hull_points(np.ascontiguousarray(piece.verts, dtype=np.float64)).volume() - vol
+    return bool(excess > HULL_EXCESS_RATIO * max(vol, 0.0) and excess > HULL_EXCESS_RTOL * scale ** 3)
+
+
+def _hull_repair(cells, cfg: CutSettings, run: _Progress, loop: dict, scale: float):
+    """Cells that pass the exact test at the reflex tolerance but whose hull exceeds them
+    (``hull_excess``: sheets a few tolerances thick, where bends below the tolerance are a
+    large part of the thickness) are cut again with the tolerance and the test's vertex
+    uncertainty at STRICT_RATIO of it. Only cells failing the exact test at that strict
+    uncertainty (a few per cent, found in one vectorised pass) have their hulls taken.
+    Returns (cells, merged count, cells still in excess)."""
+    if not cells:
+        return cells, 0, 0
+    strict = STRICT_RATIO * cfg.tol
+    verts, tris, _, vo, to, _ = concatenate_pieces(cells)
+    suspects = np.flatnonzero(cells_beyond(verts, tris, vo, to, strict))
+    bad = [int(i) for i in suspects if hull_excess(cells[i], scale)]  # loop over the few suspects
+    if not bad:
+        return cells, 0, 0
+    scfg = replace(cfg, tol=strict, delta=strict, min_vol=0.0)
+    stack = [(cells[i], _measure(cells[i].verts, cells[i].tris, strict, strict), 0) for i in bad]
+    run.cells, run.slivers = [], []
+    _cut_pieces(stack, scfg, run, **loop)
+    drop = set(bad)
+    keep = [c for i, c in enumerate(cells) if i not in drop]
+    fixed, merged = merge_thin_cells(keep + run.cells, strict, cfg.labels.cut_base, run.slivers, loop["should_cancel"],
+                                     delta=strict)
+    left = sum(hull_excess(c, scale) for c in fixed[len(keep):])  # the new cells only
+    return fixed, merged, left
+
+
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
               progress=None, should_cancel=None, reflex_bonus: bool = True,
               ext: Exterior | None = None, max_elongation: float | None = None,
@@ -573,6 +624,9 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
         merged += more
     cells, more = _repair(cells, replace(cfg, delta=delta), run, loop)
     merged += more
+    cells, more, left = _hull_repair(cells, replace(cfg, delta=delta), run, loop, ext.scale)
+    merged += more
+    run.stuck += left
     cut_planes = np.array(run.cut_planes).reshape(-1, 4)
     conv = build_convexification(
         mesh, ext, cells, cut_base=cfg.labels.cut_base, n_cuts=run.n_cuts, seconds=0.0, candidates=k, seed=seed,

@@ -23,6 +23,13 @@ The ratios, and why they are what they are:
   numpy's evaluation order): |computed - exact| <= this times the permanent.
 - ``DUST_RATIO`` (1e-6): slivers thinner than this fraction of the reflex tolerance are
   rounding debris of a split.
+- ``HULL_EXCESS_RATIO`` (1e-3) and ``HULL_EXCESS_RTOL`` (1e-9): a cell whose convex hull
+  exceeds it by more than this fraction of its volume and this fraction of the diagonal
+  cubed is not convex to a consumer that takes hulls (a glTF importer's convex bodies). A
+  sheet a few reflex tolerances thick can pass the exact test at the reflex tolerance and
+  still fail this one: bends below that tolerance are a large part of its thickness.
+- ``STRICT_RATIO`` (1e-2): such a cell is cut again at this fraction of the reflex
+  tolerance, still above the noise of float32 coordinates.
 """
 from __future__ import annotations
 
@@ -39,6 +46,9 @@ MIN_VOLUME_RTOL = 1e-14   # pieces below this fraction of the container volume a
 AREA_RTOL = 1e-9          # areas below this fraction of their face's are rounding, not contact
 VOLUME_RTOL = 1e-9        # relative tolerance of volume balances (exterior, merges)
 CELL_DELTA_RATIO = 1.0
+HULL_EXCESS_RATIO = 1e-3
+HULL_EXCESS_RTOL = 1e-9
+STRICT_RATIO = 1e-2
 ORIENT_ERRBOUND = 2 * (7.0 + 56.0 * 2.0 ** -53) * 2.0 ** -53
 TINY = 1e-300             # guards divisions by a length, area or volume that may be 0
 
