@@ -55,30 +55,18 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
      * as the first level of the queue, and each half-edge's direction in CSR order, so
      * that the queue below reads it next to the half-edge instead of at its interface */
     int32_t tail = 0;
-    {
-        /* one pass over all half-edges without a branch per row (a row's end mispredicts:
-         * rows are 4 to hundreds long): directions, and P[k] the predecessors among the
-         * first k half-edges, so a node's in-degree is the difference at its row's ends */
-        const int32_t K = ptr[n];
-        int32_t *P = (int32_t *)malloc(sizeof(int32_t) * ((size_t)K + 1));
-        if (!P) { free(indeg); free(out); return TC_ENOMEM; }
+    for (int32_t u = 0; u < n; u++) {
         int32_t c = 0;
-        for (int32_t k = 0; k < K; k++) {
+        for (int32_t k = ptr[u], e = ptr[u + 1]; k < e; k++) {
             int32_t code = he[2 * k + 1];
-            int32_t f = -(code & 1); /* 0, or -1 to negate the sign: the node is the interface's dst */
+            int32_t f = -(code & 1); /* 0, or -1 to negate the sign: u is the interface's dst */
             int32_t s = ((int32_t)sgn[code >> 1] ^ f) - f;
-            P[k] = c;
-            c += s < 0; /* the neighbour is behind */
+            c += s < 0; /* the neighbour is behind u */
             out[k] = (uint8_t)((s > 0) | ((s < 0) << 1)); /* 1: successor, 2: predecessor */
         }
-        P[K] = c;
-        for (int32_t u = 0; u < n; u++) {
-            int32_t d = P[ptr[u + 1]] - P[ptr[u]];
-            indeg[u] = d;
-            seq[tail] = u; /* branch-free: tail <= u here, so the slot exists */
-            tail += d == 0;
-        }
-        free(P);
+        indeg[u] = c;
+        seq[tail] = u; /* branch-free: tail <= u here, so the slot exists */
+        tail += c == 0;
     }
     /* Kahn with a FIFO queue: the queue is the order, and it is a concatenation of the
      * levels (a node enters when its last predecessor, of the current level, leaves).
