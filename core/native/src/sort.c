@@ -72,7 +72,7 @@ TC_API int32_t tc_sort_view(int32_t n, int32_t m, const int32_t *ptr, const int3
      * levels (a node enters when its last predecessor, of the current level, leaves).
      * Two loops giving the same queue: with branches, and branch-free (whether a half-edge
      * is out and whether its node becomes free are data). Measured (bench/sort_kahn.py),
-     * branches win by 1.05 to 1.2 times on the tets' graphs of comb and fire_room and on
+     * branches win by 1.05 to 1.22 times on the tets' graphs of comb and fire_room and on
      * the voxel tunnels, whose imaginary rows hold at most 3% of the half-edges, and lose
      * by 1.04 to 1.36 times on the convexified samples and fea_bracket (7% to 33%): a
      * twentieth of the half-edges in imaginary rows picks the loop. */
