@@ -307,6 +307,33 @@ def test_export_writes_one_body_per_cell(tmp_path, ext):
         export_cells(conv, tmp_path / "cells.xyz")
 
 
+@pytest.mark.parametrize("ext", ["obj", "ply", "glb", "gltf"])
+def test_cells_exported_far_from_the_origin_keep_their_volumes(tmp_path, ext):
+    """A 0.4-unit mesh at site coordinates (x = 5e6, where a 32-bit float is 0.5 apart):
+    every body read back has its cell's volume, the scene formats holding 32-bit positions
+    about a 64-bit node translation; STL, 32-bit by format, is refused with a message."""
+    trimesh = pytest.importorskip("trimesh")
+    from tetra_convexify.core.convexify.export import export_cells
+    from tetra_convexify.core.mesh.tetmesh import TetMesh
+
+    grid = grid_mesh(np.random.default_rng(6).random((4, 4, 2)) < 0.6)
+    pts = (grid.points - grid.points.min(axis=0)) * (0.4 / np.ptp(grid.points, axis=0).max()) + [5e6, 4e6, 10.0]
+    mesh = TetMesh(pts, grid.tets)
+    conv = convexify(mesh, candidates=5)
+    assert conv.n_cells >= 2
+    scene = trimesh.load(export_cells(conv, tmp_path / f"cells.{ext}"), process=False, force="scene")
+    geoms = scene.dump() if ext in ("glb", "gltf") else list(scene.geometry.values())  # dump: node transforms applied
+    got = np.sort([abs(g.volume) for g in geoms])
+    if ext in ("glb", "gltf"):
+        assert len(geoms) == conv.n_cells
+        assert got == pytest.approx(np.sort(conv.cell_volume), rel=1e-4)
+        assert np.all(np.abs(np.array([g.bounds.mean(axis=0)[0] for g in geoms]) - 5e6) < 1.0)  # placed where they belong
+    else:  # text with 64-bit digits, or one 64-bit PLY mesh: the bodies together
+        assert got.sum() == pytest.approx(conv.cell_volume.sum(), rel=1e-6)
+    with pytest.raises(ValueError, match="32-bit"):
+        export_cells(conv, tmp_path / "cells.stl")
+
+
 def test_splitting_long_cells_removes_spurious_cycles():
     """The tunnel block's imaginary cells are three long boxes, one per tunnel: each ties
     the far ends of its tunnel into one graph node, and some views then find cyclic groups

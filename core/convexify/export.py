@@ -1,8 +1,11 @@
 """Write the imaginary cells to OBJ, PLY, STL or glTF/GLB through trimesh.
 
-OBJ, glTF and GLB hold a scene with one named geometry per cell ("cell_00000", ...). PLY and
-STL hold a single mesh, so every cell is one closed connected component of it (its own
-vertices, never welded to a neighbour), which mesh tools split back into bodies.
+OBJ, glTF and GLB hold a scene with one named geometry per cell ("cell_00000", ...); in glTF
+and GLB each cell's 32-bit positions are relative to its node's translation. PLY and STL hold
+a single mesh, so every cell is one closed connected component of it (its own vertices,
+never welded to a neighbour), which mesh tools split back into bodies; PLY's vertices are
+64-bit. STL's 32-bit coordinates are refused where they would deform the cells (far from the
+origin).
 """
 from __future__ import annotations
 
@@ -32,6 +35,32 @@ def cell_meshes(conv: Convexification, explode: float = 0.0) -> list:
     return out
 
 
+FLOAT32_RTOL = 1e-4  # STL's 32-bit rounding beyond this fraction of the cells' diagonal: refused
+
+
+def _check_float32(conv: Convexification, path: Path) -> None:
+    """STL holds 32-bit floats in the file's coordinates: refuse cells that far from the
+    origin, for their size, that rounding would deform them."""
+    lo, hi = conv.verts.min(axis=0), conv.verts.max(axis=0)
+    diag = float(np.linalg.norm(hi - lo))
+    rounding = float(np.abs(conv.verts).max()) * 2.0 ** -24
+    if rounding > FLOAT32_RTOL * diag:
+        raise ValueError(f"{path.name}: STL stores 32-bit floats, which round coordinates of up to "
+                         f"{np.abs(conv.verts).max():.6g} by {rounding:.3g}, more than {FLOAT32_RTOL:g} of the cells' "
+                         f"extent ({diag:.6g}); export .ply, .obj, .glb or .gltf instead")
+
+
+def ply_bytes(verts: np.ndarray, tris: np.ndarray) -> bytes:
+    """A binary little-endian PLY of 64-bit vertices (trimesh writes 32-bit ones, which
+    deform cells far from the origin) and triangles. verts (n, 3), tris (t, 3)."""
+    head = ("ply\nformat binary_little_endian 1.0\ncomment Tetra Convexify imaginary cells\n"
+            f"element vertex {len(verts)}\nproperty double x\nproperty double y\nproperty double z\n"
+            f"element face {len(tris)}\nproperty list uchar int vertex_indices\nend_header\n")
+    faces = np.zeros(len(tris), dtype=[("n", "u1"), ("v", "<i4", (3,))])
+    faces["n"], faces["v"] = 3, tris
+    return head.encode() + np.ascontiguousarray(verts, dtype="<f8").tobytes() + faces.tobytes()
+
+
 def export_cells(conv: Convexification, path, explode: float = 0.0) -> Path:
     """Write the cells to ``path``; the format follows the extension (see module doc)."""
     import trimesh
@@ -43,12 +72,24 @@ def export_cells(conv: Convexification, path, explode: float = 0.0) -> Path:
     if conv.n_cells == 0:
         raise ValueError("there are no imaginary cells to export (the mesh is convex)")
     meshes = cell_meshes(conv, explode)
+    if ext == ".stl":
+        _check_float32(conv, path)
     if ext in SCENE_FORMATS:
         scene = trimesh.Scene()
         for i, m in enumerate(meshes):
-            scene.add_geometry(m, geom_name=f"cell_{i:05d}", node_name=f"cell_{i:05d}")
+            # glTF positions are 32-bit floats: each cell is stored about its own box centre,
+            # which its node's transform (64-bit in the JSON) puts back, so cells far from
+            # the origin (site coordinates) keep their shape
+            origin = m.bounds.mean(axis=0)
+            local = trimesh.Trimesh(vertices=m.vertices - origin, faces=m.faces, process=False)
+            place = np.eye(4)
+            place[:3, 3] = origin
+            scene.add_geometry(local, geom_name=f"cell_{i:05d}", node_name=f"cell_{i:05d}", transform=place)
         kw = {"embed_buffers": True} if ext == ".gltf" else {}
         data = scene.export(file_type=SCENE_FORMATS[ext], **kw)
+    elif ext == ".ply":
+        one = trimesh.util.concatenate(meshes)
+        data = ply_bytes(np.asarray(one.vertices), np.asarray(one.faces))
     else:
         data = trimesh.util.concatenate(meshes).export(file_type=SINGLE_FORMATS[ext])
     if isinstance(data, dict):  # .gltf: the buffers are embedded, keep the main file
