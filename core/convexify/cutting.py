@@ -544,19 +544,24 @@ def hull_excess(piece: Piece, scale: float) -> bool:
     return bool(excess > HULL_EXCESS_RATIO * max(vol, 0.0) and excess > HULL_EXCESS_RTOL * scale ** 3)
 
 
+def _hull_excess_cells(cells, strict: float, scale: float) -> list:
+    """Indices of the cells in ``hull_excess``; only those failing the exact test at the
+    strict uncertainty (a few per cent, one vectorised pass) have their hulls taken."""
+    if not cells:
+        return []
+    verts, tris, _, vo, to, _ = concatenate_pieces(cells)
+    suspects = np.flatnonzero(cells_beyond(verts, tris, vo, to, strict))
+    return [int(i) for i in suspects if hull_excess(cells[i], scale)]  # loop over the few suspects
+
+
 def _hull_repair(cells, cfg: CutSettings, run: _Progress, loop: dict, scale: float):
     """Cells that pass the exact test at the reflex tolerance but whose hull exceeds them
     (``hull_excess``: sheets a few tolerances thick, where bends below the tolerance are a
     large part of the thickness) are cut again with the tolerance and the test's vertex
-    uncertainty at STRICT_RATIO of it. Only cells failing the exact test at that strict
-    uncertainty (a few per cent, found in one vectorised pass) have their hulls taken.
-    Returns (cells, merged count, cells still in excess)."""
-    if not cells:
-        return cells, 0, 0
+    uncertainty at STRICT_RATIO of it. Returns (cells, merged count, cells still in
+    excess)."""
     strict = STRICT_RATIO * cfg.tol
-    verts, tris, _, vo, to, _ = concatenate_pieces(cells)
-    suspects = np.flatnonzero(cells_beyond(verts, tris, vo, to, strict))
-    bad = [int(i) for i in suspects if hull_excess(cells[i], scale)]  # loop over the few suspects
+    bad = _hull_excess_cells(cells, strict, scale)
     if not bad:
         return cells, 0, 0
     scfg = replace(cfg, tol=strict, delta=strict, min_vol=0.0)
@@ -567,8 +572,7 @@ def _hull_repair(cells, cfg: CutSettings, run: _Progress, loop: dict, scale: flo
     keep = [c for i, c in enumerate(cells) if i not in drop]
     fixed, merged = merge_thin_cells(keep + run.cells, strict, cfg.labels.cut_base, run.slivers, loop["should_cancel"],
                                      delta=strict)
-    left = sum(hull_excess(c, scale) for c in fixed[len(keep):])  # the new cells only
-    return fixed, merged, left
+    return fixed, merged, len(_hull_excess_cells(fixed, strict, scale))
 
 
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
