@@ -128,8 +128,9 @@ class _Side:
 
     def __init__(self, man, label, n, d, facing, cfg):
         self.man = man  # kept: its id() is the memo's key
-        self.kids, self.slivers = ([], []) if man.is_empty() else _components(man, label, cfg.min_vol)
-        self.volume = 0.0 if man.is_empty() else man.volume()  # kids and slivers together
+        empty = man.is_empty()
+        self.kids, self.slivers = ([], []) if empty else _components(man, label, cfg.min_vol)
+        self.volume = 0.0 if empty else man.volume()  # kids and slivers together
         self._args = (n, d, cfg.eps, facing)
         self._ok, self._counts, self._cfg = {}, None, cfg
 
@@ -524,13 +525,19 @@ def _repair(cells, cfg: CutSettings, run: _Progress, loop: dict):
     bad = nonconvex_pieces(cells, cfg.delta)
     if not bad.any():
         return cells, 0
+    return _recut(cells, bad, cfg, run, loop)
+
+
+def _recut(cells, bad: np.ndarray, cfg: CutSettings, run: _Progress, loop: dict):
+    """The cells marked ``bad`` (n,) bool cut again under cfg's tolerance and exact test
+    (cfg.delta), with no sliver floor; then what is thin is merged under the same two.
+    Returns (cells, merged count)."""
     keep = [c for c, b in zip(cells, bad) if not b]
     stack = [(c, _measure(c.verts, c.tris, cfg.tol, cfg.delta), 0) for c, b in zip(cells, bad) if b]  # the few bad
     run.cells, run.slivers = [], []
     _cut_pieces(stack, replace(cfg, min_vol=0.0), run, **loop)
-    fixed, merged = merge_thin_cells(keep + run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, loop["should_cancel"],
-                                     delta=cfg.delta)
-    return fixed, merged
+    return merge_thin_cells(keep + run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, loop["should_cancel"],
+                            delta=cfg.delta)
 
 
 def hull_excess(piece: Piece, scale: float) -> bool:
@@ -547,10 +554,7 @@ def hull_excess(piece: Piece, scale: float) -> bool:
 def _hull_excess_cells(cells, strict: float, scale: float) -> list:
     """Indices of the cells in ``hull_excess``; only those failing the exact test at the
     strict uncertainty (a few per cent, one vectorised pass) have their hulls taken."""
-    if not cells:
-        return []
-    verts, tris, _, vo, to, _ = concatenate_pieces(cells)
-    suspects = np.flatnonzero(cells_beyond(verts, tris, vo, to, strict))
+    suspects = np.flatnonzero(nonconvex_pieces(cells, strict))
     return [int(i) for i in suspects if hull_excess(cells[i], scale)]  # loop over the few suspects
 
 
@@ -564,14 +568,9 @@ def _hull_repair(cells, cfg: CutSettings, run: _Progress, loop: dict, scale: flo
     bad = _hull_excess_cells(cells, strict, scale)
     if not bad:
         return cells, 0, 0
-    scfg = replace(cfg, tol=strict, delta=strict, min_vol=0.0)
-    stack = [(cells[i], _measure(cells[i].verts, cells[i].tris, strict, strict), 0) for i in bad]
-    run.cells, run.slivers = [], []
-    _cut_pieces(stack, scfg, run, **loop)
-    drop = set(bad)
-    keep = [c for i, c in enumerate(cells) if i not in drop]
-    fixed, merged = merge_thin_cells(keep + run.cells, strict, cfg.labels.cut_base, run.slivers, loop["should_cancel"],
-                                     delta=strict)
+    mask = np.zeros(len(cells), dtype=bool)
+    mask[bad] = True
+    fixed, merged = _recut(cells, mask, replace(cfg, tol=strict, delta=strict), run, loop)
     return fixed, merged, len(_hull_excess_cells(fixed, strict, scale))
 
 

@@ -357,11 +357,7 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
     src = graph.__dict__.get("_tet_source")
     if not node_groups or src is None:
         return seq, node_groups
-    kind, v = view_vector(eye, direction)
-    eye, direction = (v, None) if kind == "eye" else (None, v)
-    pts, tol, bmask, tets32 = _pair_inputs(graph, src)
-    m = graph.n_tets
-    if native.kernel() == "native":  # the same steps in one compiled call
+    if native.kernel() == "native":  # the same steps in one compiled call (it checks the view)
         if spans is None:
             pos = np.empty(len(seq), np.int64)
             pos[seq] = np.arange(len(seq))
@@ -369,6 +365,10 @@ def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: 
             starts = np.minimum.reduceat(pos[np.concatenate(node_groups)], np.r_[0, np.cumsum(lens)[:-1]])
             spans = np.stack([starts, starts + lens], axis=1)
         return order_spans(graph, s, seq, spans, eye, direction)
+    kind, v = view_vector(eye, direction)
+    eye, direction = (v, None) if kind == "eye" else (None, v)
+    pts, tol, bmask, tets32 = _pair_inputs(graph, src)
+    m = graph.n_tets
     nodes = np.concatenate(node_groups).astype(np.int64)
     gi = np.repeat(np.arange(len(node_groups)), [len(g) for g in node_groups])
     tet = nodes < m
