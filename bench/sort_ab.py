@@ -1,7 +1,8 @@
 """The per-view sort kernel of an earlier revision against this checkout's, on the same graphs.
 
     .venv/bin/python bench/sort_ab.py --rev REV [--samples gears:2 proxy:4 spx_like]
-                                      [--tunnels 25000 691092] [--plain comb fire_room] [--views 12]
+                                      [--tunnels 25000 691092] [--convexified-tunnels N ...]
+                                      [--plain comb fire_room] [--views 12]
 
 Builds core/native/src of git revision REV with the pinned compiler and the same flags into
 a temporary folder, loads it beside this checkout's library, and times tc_sort_view through
@@ -22,12 +23,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from sort_kahn import DATA, best_of, homogeneous  # noqa: E402
-from sort import sample_case, tunnel_case, views_for  # noqa: E402
+from sort_kahn import add_graph_args, best_of, graphs, homogeneous  # noqa: E402
+from sort import views_for  # noqa: E402
 
 from tetra_convexify.core import native  # noqa: E402
 from tetra_convexify.core.native.build import compile_library, host_platform  # noqa: E402
-from tetra_convexify.core.visibility.sortgraph import build_sort_graph, native_tables  # noqa: E402
+from tetra_convexify.core.visibility.sortgraph import native_tables  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,29 +69,15 @@ def compare(label, mesh, graph, libs, n_views):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rev", required=True, help="the git revision to compare with (e.g. HEAD~2)")
-    ap.add_argument("--samples", nargs="*", default=["gears:2", "proxy:4", "spx_like"])
-    ap.add_argument("--tunnels", nargs="*", type=int, default=[25_000, 691_092])
-    ap.add_argument("--plain", nargs="*", default=["comb", "fire_room"])
-    ap.add_argument("--views", type=int, default=12)
+    add_graph_args(ap, convexified_tunnels=())
     args = ap.parse_args(argv)
     if native.kernel() != "native":
         sys.exit(f"the native kernels do not load here: {native.status()['reason']}")
     with tempfile.TemporaryDirectory() as tmp:
         libs = [library_of(args.rev, Path(tmp)), native.library()]
         print(f"{'graph':>16} {'tets':>9} {'imag':>6} | {args.rev[:9]:>9} {'now':>9} {'ratio':>7}   (ms per view)")
-        for spec in args.samples:
-            mesh, conv = sample_case(spec)
-            compare(spec, mesh, build_sort_graph(mesh, conv), libs, args.views)
-        for n in args.tunnels:
-            mesh, conv = tunnel_case(n, "hand")
-            compare(f"tunnel {n}", mesh, build_sort_graph(mesh, conv), libs, min(args.views, 4))
-        from tetra_convexify.core.mesh.readers import read_mesh
-
-        for name in args.plain:
-            path = DATA / name / f"{name}.off"
-            if path.exists():
-                mesh = read_mesh(path)
-                compare(f"{name} plain", mesh, build_sort_graph(mesh, None), libs, min(args.views, 6))
+        for label, mesh, graph, n_views in graphs(args):
+            compare(label, mesh, graph, libs, n_views)
 
 
 if __name__ == "__main__":

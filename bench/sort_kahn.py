@@ -64,28 +64,27 @@ def time_loops(label, mesh, graph, n_views):
           f"{mb / mf:7.2f} | {pick}", flush=True)
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_graph_args(ap, convexified_tunnels=(25_000, 118_500)):
+    """The graphs' options, shared with bench/sort_ab.py."""
     ap.add_argument("--samples", nargs="*", default=["gears:2", "proxy:4", "spx_like"])
     ap.add_argument("--tunnels", nargs="*", type=int, default=[25_000, 691_092])
-    ap.add_argument("--convexified-tunnels", nargs="*", type=int, default=[25_000, 118_500],
+    ap.add_argument("--convexified-tunnels", nargs="*", type=int, default=list(convexified_tunnels),
                     help="the tunnel block convexified by core.convexify (k = 5: a few long boxes)")
     ap.add_argument("--plain", nargs="*", default=["comb", "fire_room"])
     ap.add_argument("--views", type=int, default=12)
-    args = ap.parse_args(argv)
-    if native.kernel() != "native":
-        sys.exit(f"the native kernels do not load here: {native.status()['reason']}")
-    print(f"{'graph':>16} {'tets':>9} {'imag':>6} {'imag he':>8} | {'branches ms':>9} {'branch-free':>11} "
-          f"{'ratio':>7} | kernel picks")
+
+
+def graphs(args):
+    """(label, mesh, graph, views) of every graph the options name, built one at a time."""
     for spec in args.samples:
         mesh, conv = sample_case(spec)
-        time_loops(spec, mesh, build_sort_graph(mesh, conv), args.views)
+        yield spec, mesh, build_sort_graph(mesh, conv), args.views
     for n in args.tunnels:
         mesh, conv = tunnel_case(n, "hand")
-        time_loops(f"tunnel {n}", mesh, build_sort_graph(mesh, conv), min(args.views, 4))
+        yield f"tunnel {n}", mesh, build_sort_graph(mesh, conv), min(args.views, 4)
     for n in args.convexified_tunnels:
         mesh, conv = tunnel_case(n, "convexify")
-        time_loops(f"tunnel cx {n}", mesh, build_sort_graph(mesh, conv), min(args.views, 6))
+        yield f"tunnel cx {n}", mesh, build_sort_graph(mesh, conv), min(args.views, 6)
     from tetra_convexify.core.mesh.readers import read_mesh
 
     for name in args.plain:
@@ -94,7 +93,19 @@ def main(argv=None):
             print(f"{name}: {path} not found, skipped")
             continue
         mesh = read_mesh(path)
-        time_loops(f"{name} plain", mesh, build_sort_graph(mesh, None), min(args.views, 6))
+        yield f"{name} plain", mesh, build_sort_graph(mesh, None), min(args.views, 6)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_graph_args(ap)
+    args = ap.parse_args(argv)
+    if native.kernel() != "native":
+        sys.exit(f"the native kernels do not load here: {native.status()['reason']}")
+    print(f"{'graph':>16} {'tets':>9} {'imag':>6} {'imag he':>8} | {'branches ms':>9} {'branch-free':>11} "
+          f"{'ratio':>7} | kernel picks")
+    for label, mesh, graph, n_views in graphs(args):
+        time_loops(label, mesh, graph, n_views)
 
 
 if __name__ == "__main__":
