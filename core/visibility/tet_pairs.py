@@ -261,8 +261,8 @@ def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, lab
     only pairs that can follow each other along a ray with imaginary cells between them
     count: the ray leaves the front tet through a boundary face facing away from the viewer
     and enters the back one through a face facing the viewer, so the projected boxes of
-    those faces meet (native.group_pairs, the same relation from a screen-space grid of
-    those boxes, when the kernels run)."""
+    those faces meet; an order is kept only in a direction where they do (native.group_pairs,
+    the same relation from a screen-space grid of those boxes, when the kernels run)."""
     if bmask is not None and native.kernel() == "native":
         lab = np.zeros(len(X), np.int32) if label is None else label
         i, j, f = native.group_pairs(X, lab, bmask, eye, direction, tol)
@@ -277,16 +277,17 @@ def pair_relation(X: np.ndarray, eye=None, direction=None, tol: float = 0.0, lab
             use = (away[i] & toward[j]) | (away[j] & toward[i])
             i, j = i[use], j[use]
             proj, abox, tbox = face_boxes(X, away_f, toward_f, eye, direction)  # a ray through both faces
-            meet = ((away[i] & toward[j] & _boxes_meet(abox[i], tbox[j]))
-                    | (away[j] & toward[i] & _boxes_meet(abox[j], tbox[i])))
-            keep = meet | ~(proj[i] & proj[j])
-            i, j = i[keep], j[keep]
+            unknown = ~(proj[i] & proj[j])
+            lead_i = away[i] & toward[j] & (_boxes_meet(abox[i], tbox[j]) | unknown)  # i in front, across
+            lead_j = away[j] & toward[i] & (_boxes_meet(abox[j], tbox[i]) | unknown)
+            keep = lead_i | lead_j
+            i, j, lead_i, lead_j = i[keep], j[keep], lead_i[keep], lead_j[keep]
         if native.kernel() == "native":
             f = native.tet_pairs(X, i, j, eye, direction, tol)
         else:
             f = pair_codes(X, i, j, eye, direction, tol)
         if bmask is not None:  # the front tet's ray leaves through an away face, the back one's enters
-            f = np.where(((f == 1) & ~(away[j] & toward[i])) | ((f == -1) & ~(away[i] & toward[j])), 0, f)
+            f = np.where(((f == 1) & ~lead_j) | ((f == -1) & ~lead_i), 0, f)
     both = f == 2
     back = np.concatenate([i[f == 1], j[f == -1], i[both], j[both]])
     front = np.concatenate([j[f == 1], i[f == -1], j[both], i[both]])

@@ -6,11 +6,13 @@
  * (tet_pairs.pair_relation is the numpy reference). Only pairs that can follow each other
  * along a ray with imaginary cells between them count: the ray leaves the front tet
  * through one of its boundary faces that faces away from the viewer and enters the back
- * tet through one that faces the viewer, so the projected box of one tet's away faces
- * meets the box of the other's toward faces. A uniform grid over those boxes (screen
- * space) gives each such pair once. Tets that do not project (a vertex at or behind the
- * plane through the eye) or whose box covers much of the grid are "wide": paired with
- * every tet whose boxes, or cone from the eye, meet theirs. */
+ * tet through one that faces the viewer, so the projected box of the front tet's away
+ * faces meets the box of the back tet's toward faces; a pair's order is kept only in a
+ * direction where that holds. A uniform grid over those boxes (screen space) gives each
+ * such (away, toward) pair once, and a depth bound drops the pairs whose away tet lies
+ * wholly behind the toward one (it cannot be the front one). Tets that do not project
+ * (a vertex at or behind the plane through the eye) or whose box covers much of the grid
+ * are "wide": paired with every tet whose boxes, or cone from the eye, meet theirs. */
 static void tc_facing(const double *A, uint8_t bmask, int persp, const double *v, int *away, int *toward) {
     *away = *toward = 0; /* bit l: local face l faces away / towards the viewer */
     for (int l = 0; l < 4; l++) {
@@ -35,9 +37,22 @@ static void tc_facing(const double *A, uint8_t bmask, int persp, const double *v
     }
 }
 
-static int tc_cmp_double(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+/* the k-th smallest of x (n), reordering it (Hoare's selection: linear time on average) */
+static double tc_select(double *x, int64_t n, int64_t k) {
+    int64_t lo = 0, hi = n - 1;
+    while (lo < hi) {
+        double piv = x[lo + (hi - lo) / 2];
+        int64_t i = lo, j = hi;
+        while (i <= j) {
+            while (x[i] < piv) i++;
+            while (x[j] > piv) j--;
+            if (i <= j) { double t = x[i]; x[i] = x[j]; x[j] = t; i++; j--; }
+        }
+        if (k <= j) hi = j;
+        else if (k >= i) lo = i;
+        else break;
+    }
+    return x[k];
 }
 
 static inline int32_t tc_cell(double x, double x0, double inv, int32_t G) {
@@ -67,21 +82,30 @@ static void tc_rows_push(tc_rows *o, int64_t i, int64_t j, int8_t c) {
 
 static void tc_rows_free(tc_rows *o) { free(o->i); free(o->j); free(o->c); }
 
-/* pair (i < j): append (i, j, code) when it counts */
-static inline void tc_pair_edge(const double *X, const tc_sat *sat, const uint8_t *fl, int64_t i, int64_t j,
-                                int persp, const double *v, double tol, tc_rows *o) {
-    const double *A = X + 12 * i, *B = X + 12 * j;
+/* pair (i < j): append (i, j, code) when it counts; ok_i (ok_j): i (j) in front is an
+ * order across imaginary cells (its away faces' box meets the other's toward faces') */
+static inline void tc_pair_edge(const double *X, const tc_sat *sat, const uint8_t *bmask, int64_t i, int64_t j,
+                                int ok_i, int ok_j, int persp, const double *v, double tol, tc_rows *o) {
     if (!tc_share_rays_sat(sat + i, sat + j, persp, tol)) return;
-    int f = tc_front_of(A, B, persp, v, tol), code;
+    int f = tc_front_of(X + 12 * i, X + 12 * j, persp, v, tol, bmask[i] | bmask[j] << 4, fmax(sat[i].ref, sat[j].ref)), code;
     if (f == 0) code = 2;
-    else if (f > 0) { if (!((fl[j] & 1) && (fl[i] & 2))) return; code = 1; } /* j in front */
-    else { if (!((fl[i] & 1) && (fl[j] & 2))) return; code = -1; }
+    else if (f > 0) { if (!ok_j) return; code = 1; } /* j in front */
+    else { if (!ok_i) return; code = -1; }
     tc_rows_push(o, i, j, (int8_t)code);
 }
 
-static inline int tc_useful(const uint8_t *fl, int64_t i, int64_t j) {
-    return ((fl[i] & 1) && (fl[j] & 2)) || ((fl[j] & 1) && (fl[i] & 2));
+/* a in front of b can be an order across imaginary cells: a has away faces, b toward
+ * ones, and their boxes meet (or one does not project: unknown) */
+static inline int tc_may_lead(const uint8_t *fl, const double *box, int64_t a, int64_t b) {
+    if (!((fl[a] & 1) && (fl[b] & 2))) return 0;
+    if (!((fl[a] & 8) && (fl[b] & 8))) return 1;
+    const double *x = box + 12 * a + 4, *y = box + 12 * b + 8;
+    return fmax(x[0], y[0]) <= fmin(x[1], y[1]) && fmax(x[2], y[2]) <= fmin(x[3], y[3]);
 }
+
+/* a grid entry: a tet's away (or toward) box, its nearest (or farthest) depth, its lowest
+ * grid cell, inline so that a cell's pairs read its two lists in order */
+typedef struct { double x0, x1, y0, y1, d; int32_t id, lab, cx, cy; } tc_ent;
 
 /* box b (4: x lo, hi, y lo, hi) of the projected vertices P (8) of the faces in mask */
 static void tc_face_box(const double *P, int mask, double *b) {
@@ -98,24 +122,24 @@ static void tc_face_box(const double *P, int mask, double *b) {
     }
 }
 
-static inline int tc_boxes_meet(const double *a, const double *b) {
-    return fmax(a[0], b[0]) <= fmin(a[1], b[1]) && fmax(a[2], b[2]) <= fmin(a[3], b[3]);
-}
-
 /* The rows of tc_group_pairs, appended to o; returns their number or TC_ENOMEM. A pair
  * is a candidate when the box of one tet's away faces meets the box of the other's toward
- * faces (projected; a ray through both faces is in both boxes). */
+ * faces (projected; a ray through both faces is in both boxes) and the away tet's nearest
+ * depth is not beyond the toward tet's farthest (depth: along the view, or the forward
+ * axis in perspective, which orders the points of any one ray as their distance does). */
 static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, const uint8_t *bmask,
                              int32_t persp, const double *view, double tol, tc_rows *o) {
     if (g < 2) return 0;
     uint8_t *fl = (uint8_t *)calloc((size_t)g, 1);
     double *box = (double *)malloc(sizeof(double) * 12 * (size_t)g); /* tet, away, toward boxes */
+    double *dep = (double *)malloc(sizeof(double) * 2 * (size_t)g);  /* depth range */
     double *ext = (double *)malloc(sizeof(double) * (size_t)g);
     int64_t *wide = (int64_t *)malloc(sizeof(int64_t) * (size_t)g);
     tc_sat *sat = (tc_sat *)malloc(sizeof(tc_sat) * (size_t)g);
-    int32_t *cnt = NULL, *ent = NULL, *cov = NULL;
+    int32_t *cnt = NULL, *cov = NULL;
+    tc_ent *ent = NULL;
     double *cone = NULL;
-    if (!fl || !box || !ext || !wide || !sat) goto oom;
+    if (!fl || !box || !dep || !ext || !wide || !sat) goto oom;
     /* the image plane: axes u, w and, for a perspective view, the forward axis f */
     double u[3], w[3], f[3] = {0, 0, 0};
     if (persp) {
@@ -139,25 +163,29 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
     for (int a = 0; a < 3; a++) u[a] /= lu;
     tc_cross(f, u, w);
     int64_t n_wide = 0, n_box = 0;
+    double dspan = 0;
     for (int64_t i = 0; i < g; i++) {
         int away, toward;
         tc_facing(X + 12 * i, bmask[i], persp, view, &away, &toward);
         fl[i] = (uint8_t)((away != 0) | (toward != 0) << 1);
         if (!fl[i]) continue; /* no boundary face a ray crosses: never a neighbour across imaginary cells */
         tc_sat_init(sat + i, X + 12 * i, persp, view);
-        double P[8];
+        double P[8], dlo = INFINITY, dhi = -INFINITY;
         int proj = 1;
         for (int q = 0; q < 4; q++) {
             const double *p = X + 12 * i + 3 * q;
-            double r[3] = {p[0], p[1], p[2]};
+            double r[3] = {p[0], p[1], p[2]}, d;
             if (persp) {
                 tc_sub(p, view, r);
-                double d = tc_dot(r, f);
+                d = tc_dot(r, f);
                 if (!(d > 1e-9 * tc_norm(r))) { proj = 0; break; }
                 P[2 * q] = tc_dot(r, u) / d; P[2 * q + 1] = tc_dot(r, w) / d;
             } else {
+                d = tc_dot(r, f);
                 P[2 * q] = tc_dot(r, u); P[2 * q + 1] = tc_dot(r, w);
             }
+            if (d < dlo) dlo = d;
+            if (d > dhi) dhi = d;
         }
         double *b = box + 12 * i;
         if (proj) {
@@ -165,10 +193,14 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
             tc_face_box(P, away, b + 4);
             tc_face_box(P, toward, b + 8);
         }
-        if (!proj || !isfinite(b[0] + b[1] + b[2] + b[3])) { fl[i] |= 4; wide[n_wide++] = i; continue; }
+        if (!proj || !isfinite(b[0] + b[1] + b[2] + b[3] + dlo + dhi)) { fl[i] |= 4; wide[n_wide++] = i; continue; }
         fl[i] |= 8; /* its boxes are the projection's */
+        dep[2 * i] = dlo; dep[2 * i + 1] = dhi;
+        if (fabs(dlo) > dspan) dspan = fabs(dlo);
+        if (fabs(dhi) > dspan) dspan = fabs(dhi);
         ext[n_box++] = fmax(b[1] - b[0], b[3] - b[2]);
     }
+    double dtol = 2 * tol + 1e-9 * dspan; /* depth bounds: rounding and the pair tests' tolerance */
     /* the grid: cells about the median box size, at most about 4 cells per tet */
     double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
     for (int64_t i = 0; i < g; i++) {
@@ -182,10 +214,9 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
     int64_t G = 1, Gx = 1, Gy = 1;
     double x0 = 0, y0 = 0, inv = 1;
     if (n_box > 0) {
-        qsort(ext, (size_t)n_box, sizeof(double), tc_cmp_double);
         double span = fmax(hi[0] - lo[0], hi[1] - lo[1]);
         double eps = 1e-9 * (span > 0 ? span : 1.0) + 1e-300;
-        double cs = fmax(ext[n_box / 2], span / 4096);
+        double cs = fmax(tc_select(ext, n_box, n_box / 2), span / 4096);
         if (!(cs > 0)) cs = 1.0;
         for (;;) {
             Gx = (int64_t)((hi[0] - lo[0]) / cs) + 1;
@@ -219,36 +250,37 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
             }
         }
         for (int64_t c = 0; c < 2 * G; c++) cnt[c + 1] += cnt[c];
-        ent = (int32_t *)malloc(sizeof(int32_t) * (size_t)(total > 0 ? total : 1));
+        ent = (tc_ent *)malloc(sizeof(tc_ent) * (size_t)(total > 0 ? total : 1));
         if (!ent) goto oom;
         for (int64_t i = 0; i < g; i++) {
             if (!fl[i] || (fl[i] & 4)) continue;
             for (int side = 0; side < 2; side++) {
                 const int32_t *c = cov + 8 * i + 4 * side;
                 if (c[0] > c[1]) continue;
+                const double *bb = box + 12 * i + 4 + 4 * side;
+                tc_ent e = {bb[0], bb[1], bb[2], bb[3], dep[2 * i + side], (int32_t)i, label[i], c[0], c[2]};
                 for (int32_t cy = c[2]; cy <= c[3]; cy++)
-                    for (int32_t cx = c[0]; cx <= c[1]; cx++) ent[cnt[side * G + (int64_t)cy * Gx + cx]++] = (int32_t)i;
+                    for (int32_t cx = c[0]; cx <= c[1]; cx++) ent[cnt[side * G + (int64_t)cy * Gx + cx]++] = e;
             }
         }
         for (int64_t c = 2 * G; c > 0; c--) cnt[c] = cnt[c - 1]; /* back to starts */
         cnt[0] = 0;
         for (int64_t c = 0; c < G; c++) {
             int32_t cx = (int32_t)(c % Gx), cy = (int32_t)(c / Gx);
-            for (int32_t a = cnt[c]; a < cnt[c + 1]; a++) {
-                int64_t p = ent[a];
-                const double *ap = box + 12 * p + 4;
-                for (int32_t b = cnt[G + c]; b < cnt[G + c + 1]; b++) {
-                    int64_t q = ent[b];
-                    if (q == p || label[p] != label[q]) continue;
-                    const double *tq = box + 12 * q + 8;
-                    double mx = fmax(ap[0], tq[0]), my = fmax(ap[2], tq[2]);
-                    if (mx > fmin(ap[1], tq[1]) || my > fmin(ap[3], tq[3])) continue;
+            const tc_ent *b0 = ent + cnt[G + c], *b1 = ent + cnt[G + c + 1];
+            for (const tc_ent *a = ent + cnt[c]; a < ent + cnt[c + 1]; a++) {
+                for (const tc_ent *b = b0; b < b1; b++) {
+                    if (b->lab != a->lab || b->id == a->id || a->d > b->d + dtol) continue;
+                    double mx = fmax(a->x0, b->x0), my = fmax(a->y0, b->y0);
+                    if (mx > fmin(a->x1, b->x1) || my > fmin(a->y1, b->y1)) continue;
                     /* each (away, toward) pair once: in the cell of the overlap's low corner */
-                    if (tc_cell(mx, x0, inv, (int32_t)Gx) != cx || tc_cell(my, y0, inv, (int32_t)Gy) != cy) continue;
-                    /* a pair that meets both ways is tested once, from its smaller away tet */
-                    if (q < p && (fl[q] & 1) && (fl[p] & 2) && tc_boxes_meet(box + 12 * q + 4, box + 12 * p + 8))
-                        continue;
-                    tc_pair_edge(X, sat, fl, p < q ? p : q, p < q ? q : p, persp, view, tol, o);
+                    if ((a->cx > b->cx ? a->cx : b->cx) != cx || (a->cy > b->cy ? a->cy : b->cy) != cy) continue;
+                    int64_t p = a->id, q = b->id;
+                    /* a pair that is a candidate both ways is tested once, from its smaller away tet */
+                    int back = tc_may_lead(fl, box, q, p);
+                    if (back && q < p && dep[2 * q] <= dep[2 * p + 1] + dtol) continue;
+                    if (p < q) tc_pair_edge(X, sat, bmask, p, q, 1, back, persp, view, tol, o);
+                    else tc_pair_edge(X, sat, bmask, q, p, back, 1, persp, view, tol, o);
                 }
             }
         }
@@ -278,26 +310,22 @@ static int64_t tc_group_rows(int64_t g, const double *X, const int32_t *label, c
         for (int64_t t = 0; t < g; t++) {
             if (t == wd || !fl[t] || label[t] != label[wd]) continue;
             if ((fl[t] & 4) && t < wd) continue; /* two wide tets: once */
-            if (!tc_useful(fl, wd, t)) continue;
-            if ((fl[t] & 8) && (fl[wd] & 8)) {
-                const double *bw = box + 12 * wd, *bt = box + 12 * t;
-                if (!((fl[wd] & 1) && (fl[t] & 2) && tc_boxes_meet(bw + 4, bt + 8)) &&
-                    !((fl[t] & 1) && (fl[wd] & 2) && tc_boxes_meet(bt + 4, bw + 8)))
-                    continue;
-            } else if (cone) {
+            int lead_w = tc_may_lead(fl, box, wd, t), lead_t = tc_may_lead(fl, box, t, wd);
+            if (!lead_w && !lead_t) continue;
+            if (cone && !((fl[t] & 8) && (fl[wd] & 8))) {
                 const double *qi = cone + 4 * wd, *qj = cone + 4 * t;
                 double d = tc_dot(qi, qj);
                 d = d < -1 ? -1 : (d > 1 ? 1 : d);
                 if (acos(d) > qi[3] + qj[3] + 1e-12) continue;
             }
-            int64_t i = wd < t ? wd : t, j = wd < t ? t : wd;
-            tc_pair_edge(X, sat, fl, i, j, persp, view, tol, o);
+            if (wd < t) tc_pair_edge(X, sat, bmask, wd, t, lead_w, lead_t, persp, view, tol, o);
+            else tc_pair_edge(X, sat, bmask, t, wd, lead_t, lead_w, persp, view, tol, o);
         }
     }
-    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
+    free(fl); free(box); free(dep); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
     return o->fail ? TC_ENOMEM : o->n;
 oom:
-    free(fl); free(box); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
+    free(fl); free(box); free(dep); free(ext); free(wide); free(cnt); free(ent); free(cov); free(cone); free(sat);
     return TC_ENOMEM;
 }
 

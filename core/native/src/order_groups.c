@@ -54,8 +54,7 @@ TC_API int32_t tc_order_groups(int32_t n, int32_t m, const int32_t *ptr, const i
     for (int64_t a = 0; a < nt; a++) loc[T[a]] = (int32_t)a;
     /* edges: the interfaces joining two tets of one group, then the boundary tets' pairs */
     int64_t ne = 0, cap_e = 0;
-    for (int64_t a = 0; a < nt; a++)
-        for (int32_t h = ptr[T[a]]; h < ptr[T[a] + 1]; h++) cap_e += (he[2 * h] < m && loc[he[2 * h]] >= 0);
+    for (int64_t a = 0; a < nt; a++) cap_e += ptr[T[a] + 1] - ptr[T[a]]; /* a bound: their half-edges */
     int64_t nb = 0;
     for (int64_t a = 0; a < nt; a++) {
         uint8_t b = bmask[T[a]];

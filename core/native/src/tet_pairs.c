@@ -7,15 +7,26 @@
  * which one is in front (the best of the 44 candidate separating planes: 4 faces of
  * each, and a plane through an edge of one parallel to an edge of the other). */
 
+/* the largest absolute coordinate difference along an edge of tet A (4, 3) */
+static inline double tc_edge_ref(const double *A) {
+    double ref = 0, e[3];
+    for (int k = 0; k < 6; k++) {
+        tc_sub(A + 3 * tc_edge[k][1], A + 3 * tc_edge[k][0], e);
+        if (tc_absmax(e) > ref) ref = tc_absmax(e);
+    }
+    return ref;
+}
+
 /* Whether a view ray passes through both tets, each tet's half of the test done once (the
  * group pairs test every tet against many): its points (relative to the eye in
  * perspective), the six axes of its edges, their validity and the tet's own range on each.
  * Orthographic: no separating axis among the normals of the projected edges. Perspective:
  * no separating plane through the eye and an edge, once both tets lie beyond a plane
  * through the eye (else 1: a superset). */
-typedef struct { double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3]; uint8_t ok[6]; } tc_sat;
+typedef struct { double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3], ref; uint8_t ok[6]; } tc_sat;
 
 static void tc_sat_init(tc_sat *S, const double *A, int persp, const double *v) {
+    S->ref = tc_edge_ref(A);
     if (persp) {
         double ca[3] = {0, 0, 0};
         for (int q = 0; q < 4; q++)
@@ -74,16 +85,27 @@ static int tc_share_rays(const double *A, const double *B, int persp, const doub
     return tc_share_rays_sat(&SA, &SB, persp, tol);
 }
 
-static int tc_front_of(const double *A, const double *B, int persp, const double *v, double tol) {
-    double ea[6][3], eb[6][3], ref = 0;
-    for (int k = 0; k < 6; k++) {
-        tc_sub(A + 3 * tc_edge[k][1], A + 3 * tc_edge[k][0], ea[k]);
-        tc_sub(B + 3 * tc_edge[k][1], B + 3 * tc_edge[k][0], eb[k]);
-        if (tc_absmax(ea[k]) > ref) ref = tc_absmax(ea[k]);
-        if (tc_absmax(eb[k]) > ref) ref = tc_absmax(eb[k]);
-    }
+/* first: bits 0-3 (A's faces) and 4-7 (B's) of face planes to try before the others (the
+ * group pairs' boundary faces, which most often separate two tets across imaginary cells);
+ * the answer does not depend on the order: any separating plane gives the same one. ref:
+ * the largest absolute coordinate difference along an edge of either tet (tc_edge_ref),
+ * or negative to compute it here. */
+static int tc_front_of(const double *A, const double *B, int persp, const double *v, double tol, int first,
+                       double ref) {
+    double ea[6][3], eb[6][3];
+    int edges = 0; /* computed once an edge-edge plane is needed */
+    if (!(ref >= 0)) ref = fmax(tc_edge_ref(A), tc_edge_ref(B));
     double best = -INFINITY, best_s = 0, best_flip = 1;
-    for (int c = 0; c < 44; c++) {
+    for (int k = 0; k < 52; k++) { /* the first faces, the other faces, the 36 edge pairs */
+        int c = k < 16 ? k & 7 : k - 8;
+        if (k < 16 && (first >> c & 1) != (k < 8)) continue;
+        if (c >= 8 && !edges) {
+            for (int q = 0; q < 6; q++) {
+                tc_sub(A + 3 * tc_edge[q][1], A + 3 * tc_edge[q][0], ea[q]);
+                tc_sub(B + 3 * tc_edge[q][1], B + 3 * tc_edge[q][0], eb[q]);
+            }
+            edges = 1;
+        }
         double n[3], u[3], w[3];
         const double *p;
         if (c < 8) {
@@ -129,7 +151,7 @@ TC_API int32_t tc_tet_pairs(int64_t g, const double *X, int64_t k, const int64_t
     for (int64_t q = 0; q < k; q++) {
         const double *A = X + 12 * pi[q], *B = X + 12 * pj[q];
         if (!tc_share_rays(A, B, persp, view, tol)) { out[q] = 0; continue; }
-        int f = tc_front_of(A, B, persp, view, tol);
+        int f = tc_front_of(A, B, persp, view, tol, 0, -1.0);
         out[q] = (int8_t)(f == 0 ? 2 : f);
     }
     return 0;
