@@ -206,6 +206,11 @@ def test_a_graphs_view_kernel_serves_many_views_and_refuses_tables_that_do_not_m
             ref = native.order_groups(g.n_nodes, g.n_tets, ptr, he, sgn, seq, spans, tets, pts, bmask, view, direction,
                                       tol)
             assert np.array_equal(got[0], ref[0]) and len(got[1]) == len(ref[1])
+            # the same call's tet order and count of groups reordered (two or more tets)
+            new, _, order, n_multi = k.order_groups(sgn, seq, spans, tets, pts, bmask, view, direction, tol,
+                                                    with_order=True)
+            assert np.array_equal(new, got[0]) and np.array_equal(order, new[new < g.n_tets])
+            assert n_multi == sum(np.count_nonzero(seq[a:b] < g.n_tets) >= 2 for a, b in spans)
     assert any(len(out[1]) for out in kept)  # the gears cycle in some of these views
     with pytest.raises(ValueError, match="do not match"):
         native.ViewKernel(g.n_nodes, ptr, he, g.src, g.dst, g.plane[:-1], g.n_tets)

@@ -20,7 +20,7 @@ import numpy as np
 
 ENV_KERNEL = "TETRA_CONVEXIFY_KERNEL"
 ENV_LIB = "TETRA_CONVEXIFY_NATIVE_LIB"
-ABI = 10  # must equal TC_ABI in src/common.h
+ABI = 11  # must equal TC_ABI in src/common.h
 
 
 class NativeUnavailable(RuntimeError):
@@ -95,7 +95,7 @@ def _bind(lib):
     lib.tc_group_pairs.argtypes = [i64, _f64p, _i32p, _u8p, _i32, _f64p, ctypes.c_double, i64, i64p, i64p, _i8p]
     lib.tc_order_groups.restype = _i32
     lib.tc_order_groups.argtypes = [_i32, _i32, _i32p, _i32p, _i8p, _i32p, _i32, i64p, _i32p, _f64p, _u8p, _i32,
-                                    _f64p, ctypes.c_double, _i32p, _i32p]
+                                    _f64p, ctypes.c_double, _i32p, _i32p, ctypes.c_void_p, ctypes.c_void_p]
     lib.tc_far_vertex_distances.restype = _i32
     lib.tc_far_vertex_distances.argtypes = [i64, _f64p, i64, i64p, _f64p, _f64p, i64, i64p, i64p, i64p, i64p,
                                             _f64p, _f64p]
@@ -119,7 +119,7 @@ def _bind(lib):
 
     lib.tc_sort_view_addr = by_address(lib.tc_sort_view, _i32, _i32, _i32, *[vp] * 11, _i32, vp)
     lib.tc_order_groups_addr = by_address(lib.tc_order_groups, _i32, _i32, _i32, vp, vp, vp, vp, _i32, vp, vp, vp, vp,
-                                          _i32, vp, ctypes.c_double, vp, vp)
+                                          _i32, vp, ctypes.c_double, vp, vp, vp, vp)
 
 
 def _load() -> dict:
@@ -258,12 +258,15 @@ class ViewKernel:
         spans = buf[o_gp:o_gp + 8 * cnt[0]].view(np.int32).reshape(-1, 2).astype(np.int64)
         return seq, spans, cnt[1], left, buf[o_sgn:o_sgn + e].view(np.int8), buf[:8 * m].view(np.int64)
 
-    def order_groups(self, sgn, seq, spans, tets, pts, bmask, eye=None, direction=None, tol: float = 0.0):
+    def order_groups(self, sgn, seq, spans, tets, pts, bmask, eye=None, direction=None, tol: float = 0.0,
+                     with_order: bool = False):
         """tet_pairs.order_groups in one call: sgn (e,) int8 the view's signs, seq (n,)
         the order with each group contiguous, spans (g, 2) the groups' [start, end) in
         seq, tets (n_tets, 4) int32 into pts (p, 3) float64, bmask (n_tets,) uint8 the
         boundary local faces (checked and bound on first use; the same arrays again cost
-        nothing). Returns (new seq (n,) int32, groups still cyclic: list of tet arrays)."""
+        nothing). Returns (new seq (n,) int32, groups still cyclic: list of tet arrays);
+        ``with_order``: also the tets of the new seq (n_tets,) int64 and the number of
+        groups of two or more tets (those reordered), both counted in the same call."""
         n, m = self.n, self.n_tets
         given = (tets, pts, bmask)
         if self._pairs is None or any(a is not b for a, b in zip(self._pairs[0], given)):
@@ -277,15 +280,18 @@ class ViewKernel:
         spans = np.ascontiguousarray(spans, np.int64).reshape(-1, 2)
         if len(sgn) < self.e or len(seq) != n:
             raise ValueError("order_groups: signs or order do not match the graph")
-        cyc = np.empty(2 * max(m, 1) + 1, np.int32)  # the groups' tets, then their bounds
+        cyc = np.empty(2 * max(m, 1) + 2, np.int32)  # the groups' tets, their bounds, the multi-tet count
+        order = np.empty(m, np.int64) if with_order else None
         view = _f64(eye if eye is not None else direction)
         k = self._groups(n, m, self._graph[0], self._graph[1], sgn.ctypes.data, seq.ctypes.data, len(spans),
                          spans.ctypes.data, *self._pairs[2], int(eye is not None), view.ctypes.data, float(tol),
-                         cyc.ctypes.data, cyc.ctypes.data + 4 * max(m, 1))
+                         cyc.ctypes.data, cyc.ctypes.data + 4 * max(m, 1), cyc.ctypes.data + 4 * (2 * max(m, 1) + 1),
+                         order.ctypes.data if with_order and m else None)
         if k < 0:
             raise MemoryError("tc_order_groups: out of memory") if k == -1 else ValueError("tc_order_groups: bad input")
         cptr = cyc[max(m, 1):]
-        return seq, [cyc[cptr[i]:cptr[i + 1]].copy() for i in range(k)]
+        groups = [cyc[cptr[i]:cptr[i + 1]].copy() for i in range(k)]
+        return (seq, groups, order, int(cyc[-1])) if with_order else (seq, groups)
 
 
 def sort_view(n: int, ptr: np.ndarray, he: np.ndarray, src: np.ndarray, dst: np.ndarray,

@@ -377,13 +377,10 @@ def _native_order(graph: SortGraph, eye, direction, mesh, method: str, t0: float
     if len(spans) and resolve is True:  # the compiled order_groups reads the spans: no group arrays made here
         from .tet_pairs import order_spans
 
-        # groups of two or more tets: spans ascend and do not overlap, so the even sums of a
-        # reduceat over their bounds are the tets per span (one pass instead of one per group)
-        is_tet = np.zeros(len(seq) + 1, np.int32)
-        np.less(seq, graph.n_tets, out=is_tet[:-1], casting="unsafe")
-        resolved = int(np.count_nonzero(np.add.reduceat(is_tet, spans.ravel())[::2] >= 2))
-        seq, node_groups = order_spans(graph, sgn, seq, spans, eye, direction)
-        res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels)
+        # the compiled call also gives the tets' order and counts the groups of two or more
+        # tets (the ones reordered): no numpy pass over seq here
+        seq, node_groups, order, resolved = order_spans(graph, sgn, seq, spans, eye, direction, with_order=True)
+        res = finish_order(graph, mesh, seq, node_groups, t0, method, n_levels, order=order)
         res.kernel, res.resolved_groups = "native", resolved
         return res
     return _resolved(graph, sgn, seq, [seq[a:b] for a, b in spans], eye, direction, resolve, mesh, t0, method,

@@ -328,17 +328,23 @@ def _pair_inputs(graph: SortGraph, src):
     return c
 
 
-def order_spans(graph: SortGraph, s: np.ndarray, seq: np.ndarray, spans: np.ndarray, eye=None, direction=None):
+def order_spans(graph: SortGraph, s: np.ndarray, seq: np.ndarray, spans: np.ndarray, eye=None, direction=None,
+                with_order: bool = False):
     """order_groups on the compiled path, for groups given as spans (g, 2) of seq (the
-    native sort's output: no group arrays are made). Returns (seq, groups still cyclic)."""
+    native sort's output: no group arrays are made). Returns (seq, groups still cyclic);
+    ``with_order``: also the tets of seq (int64) and the number of groups reordered (two
+    or more tets), which the compiled call counts on the way."""
     src = graph.__dict__.get("_tet_source")
     if src is None or not len(spans):
-        return seq, [seq[a:b] for a, b in spans]
+        groups = [seq[a:b] for a, b in spans]
+        if not with_order:
+            return seq, groups
+        return seq, groups, seq[seq < graph.n_tets].astype(np.int64), 0
     kind, v = view_vector(eye, direction)
     eye, direction = (v, None) if kind == "eye" else (None, v)
     pts, tol, bmask, tets32 = _pair_inputs(graph, src)
     sg = s if s.dtype == np.int8 else np.sign(s).astype(np.int8)
-    return native_kernel(graph).order_groups(sg, seq, spans, tets32, pts, bmask, eye, direction, tol)
+    return native_kernel(graph).order_groups(sg, seq, spans, tets32, pts, bmask, eye, direction, tol, with_order)
 
 
 def order_groups(graph: SortGraph, s: np.ndarray, seq: np.ndarray, node_groups: list, eye=None, direction=None,

@@ -13,7 +13,7 @@
 #define TC_API __attribute__((visibility("default")))
 #endif
 
-#define TC_ABI 10
+#define TC_ABI 11
 #define TC_ENOMEM (-1)
 #define TC_EINPUT (-2)
 

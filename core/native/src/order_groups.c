@@ -11,7 +11,9 @@
  *   seq (n) the order (updated in place), spans (ng, 2) the groups' [start, end) in seq,
  *   tets (m, 4) int32 into pts (p, 3), bmask (m) boundary local faces.
  * Outputs: cyc (<= m) the tets of the groups that still cycle, one after the other, and
- * cyc_ptr (<= m + 1) their starts, cyc_ptr[0] = 0; returns their number. */
+ * cyc_ptr (<= m + 1) their starts, cyc_ptr[0] = 0; returns their number. n_multi (may be
+ * NULL): the groups of two or more tets (those reordered); order (m, may be NULL): the
+ * tets of the new seq in its order (what a caller draws). */
 static int tc_cmp_depth_desc(const void *a, const void *b) {
     double x = ((const double *)a)[0], y = ((const double *)b)[0];
     return (x < y) - (x > y);
@@ -20,15 +22,19 @@ static int tc_cmp_depth_desc(const void *a, const void *b) {
 TC_API int32_t tc_order_groups(int32_t n, int32_t m, const int32_t *ptr, const int32_t *he, const int8_t *sgn,
                                int32_t *seq, int32_t ng, const int64_t *spans, const int32_t *tets,
                                const double *pts, const uint8_t *bmask, int32_t persp, const double *view,
-                               double tol, int32_t *cyc, int32_t *cyc_ptr) {
+                               double tol, int32_t *cyc, int32_t *cyc_ptr, int32_t *n_multi, int64_t *order) {
     if (n < 0 || m < 0 || m > n || ng < 0) return TC_EINPUT;
     cyc_ptr[0] = 0;
+    if (n_multi) *n_multi = 0;
     int64_t nt = 0;
     for (int32_t j = 0; j < ng; j++) {
         if (spans[2 * j] < 0 || spans[2 * j + 1] > n || spans[2 * j] > spans[2 * j + 1]) return TC_EINPUT;
-        for (int64_t p = spans[2 * j]; p < spans[2 * j + 1]; p++) nt += seq[p] < m;
+        int64_t in = 0;
+        for (int64_t p = spans[2 * j]; p < spans[2 * j + 1]; p++) in += seq[p] < m;
+        nt += in;
+        if (n_multi && in >= 2) ++*n_multi;
     }
-    if (nt < 2) return 0;
+    if (nt < 2) { if (order) tc_tets_of(seq, n, m, order); return 0; }
     int32_t *loc = (int32_t *)malloc(sizeof(int32_t) * (size_t)n);
     int32_t *T = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt), *gid = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt);
     int32_t *pos = (int32_t *)malloc(sizeof(int32_t) * (size_t)nt);
@@ -50,7 +56,7 @@ TC_API int32_t tc_order_groups(int32_t n, int32_t m, const int32_t *ptr, const i
         if (t - first < 2) t = first;
     }
     nt = t;
-    if (nt < 2) goto done;
+    if (nt < 2) { if (order) tc_tets_of(seq, n, m, order); goto done; }
     for (int64_t a = 0; a < nt; a++) loc[T[a]] = (int32_t)a;
     /* edges: the interfaces joining two tets of one group, then the boundary tets' pairs */
     int64_t ne = 0, cap_e = 0;
@@ -160,6 +166,7 @@ write_back:
         seq[pos[gstart[gid[a]]++]] = T[a];
     }
     result = n_cyc;
+    if (order) tc_tets_of(seq, n, m, order);
 done:
     free(loc); free(T); free(gid); free(pos); free(bl); free(blab); free(bm); free(X);
     free(eb); free(ef); free(cptr); free(adj); free(buf); free(roots); free(by); free(dk);
