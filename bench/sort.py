@@ -150,26 +150,30 @@ def tunnel_case(target: int, conv_kind: str):
     return voxel_mesh_and_boxes(tunnel_keep(size))
 
 
-def sample_case(spec: str):
-    """``name:size`` of a sample (or ``proxy:size``, the SPX-like channel cylinder;
-    ``spx_like``, the unstructured gmsh one of bench/make_spx_like.py; or a mesh file's
-    path), convexified at k = 20, seed 0: meshes with many imaginary cells and cyclic
-    groups."""
-    from tetra_convexify.core.convexify.cutting import convexify
-
+def sample_mesh(spec: str):
+    """The mesh of ``name:size`` of a sample (or ``proxy:size``, the SPX-like channel
+    cylinder; ``spx_like``, the unstructured gmsh one of bench/make_spx_like.py; or a mesh
+    file's path)."""
     name, _, size = spec.partition(":")
     if name == "spx_like" or Path(name).suffix in (".off", ".vtu", ".vtk"):
         from tetra_convexify.core.mesh.readers import read_mesh
 
-        mesh = read_mesh(ROOT / "bench" / "data" / "spx_like_gmsh.off" if name == "spx_like" else Path(name))
-    elif name == "proxy":
+        return read_mesh(ROOT / "bench" / "data" / "spx_like_gmsh.off" if name == "spx_like" else Path(name))
+    if name == "proxy":
         from tetra_convexify.sample_scenes.gen_channels import make_channel_cylinder
 
-        mesh = make_channel_cylinder(size=int(size or 4))
-    else:
-        from tetra_convexify.sample_scenes.generators import make_sample
+        return make_channel_cylinder(size=int(size or 4))
+    from tetra_convexify.sample_scenes.generators import make_sample
 
-        mesh = make_sample(name, int(size)) if size else make_sample(name)
+    return make_sample(name, int(size)) if size else make_sample(name)
+
+
+def sample_case(spec: str):
+    """sample_mesh(spec) convexified at k = 20, seed 0: meshes with many imaginary cells
+    and cyclic groups."""
+    from tetra_convexify.core.convexify.cutting import convexify
+
+    mesh = sample_mesh(spec)
     return mesh, convexify(mesh, candidates=20, seed=0)
 
 
