@@ -360,6 +360,20 @@ def test_splitting_long_cells_removes_spurious_cycles():
     assert max(grouped_tets(split)) == 0
 
 
+def test_long_cell_splits_stop_at_the_minimum_length():
+    # a needle 1 long and 1e-3 wide: longer than 4 times its width, so it is split across
+    # its axis at its middle; below the minimum length (a dust needle) it is left whole,
+    # where halving it down to 4 widths would take about 8 splits per needle and level
+    from tetra_convexify.core.convexify.cutting import elongation_plane
+
+    corners = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1e-3) for z in (0.0, 1e-3)])
+    plane = elongation_plane(corners, 4.0)
+    assert plane is not None and np.allclose(np.abs(plane[:3]), [1, 0, 0]) and np.isclose(abs(plane[3]), 0.5)
+    assert elongation_plane(corners, 4.0, min_length=2.0) is None
+    assert elongation_plane(corners, 4.0, min_length=0.5) is not None
+    assert elongation_plane(corners * [1, 300, 300], 4.0) is None  # 1 x 0.3: not elongated
+
+
 # ---- bookkeeping where two cuts are nearly coplanar -------------------------------
 def _wedge_stack(delta):
     """Three convex cells by hand: cut 0 (z = 0) then cut 1 (z = delta (x - 1), crossing it

@@ -55,6 +55,9 @@ LAZY_SPLITS = True   # one split for most cuts; False: both splits up front, as 
 FLAP_AREA_RATIO = 1e8  # an in-plane triangle larger than this times snap^2 is a real face, not debris
 PARALLEL_NORM = 1e-9   # |z x n| below this: n is along z (unit vectors)
 DEGENERATE_NORM = 1e-12  # |n1 - n2| below this: the two unit normals agree, no bisector
+ELONGATION_MIN_LENGTH = 0.02  # max_elongation splits only cells longer than this (of the mesh's scale):
+                              # a shorter one ties only nearby faces, and a dust needle would be
+                              # halved about log2(length / width) times (fea_bracket: 19 min, unfinished)
 
 
 @dataclass(frozen=True)
@@ -269,16 +272,17 @@ def bisector_planes(verts, tris, t1, t2, normals) -> np.ndarray:
     return np.column_stack([m, -np.einsum("ij,ij->i", m, a)])[ln > DEGENERATE_NORM]
 
 
-def elongation_plane(verts: np.ndarray, max_elongation: float):
+def elongation_plane(verts: np.ndarray, max_elongation: float, min_length: float = 0.0):
     """The plane through the middle of a piece across its longest principal axis, when that
-    axis is more than ``max_elongation`` times the next one; else None. Long imaginary
-    cells tie many far-apart boundary faces into one node of the sorting graph, which makes
-    spurious visibility cycles through them; shorter cells keep the relations local."""
+    axis is more than ``max_elongation`` times the next one and longer than ``min_length``;
+    else None. Long imaginary cells tie many far-apart boundary faces into one node of the
+    sorting graph, which makes spurious visibility cycles through them; shorter cells keep
+    the relations local."""
     c = verts - verts.mean(axis=0)
     axes = np.linalg.svd(c, full_matrices=False)[2]  # rows: principal directions
     proj = c @ axes.T
     ext = np.ptp(proj, axis=0)
-    if not ext[1] > 0 or ext[0] <= max_elongation * ext[1]:
+    if not ext[1] > 0 or ext[0] <= max(max_elongation * ext[1], min_length):
         return None
     n = axes[0]
     mid = verts.mean(axis=0) @ n + 0.5 * (proj[:, 0].max() + proj[:, 0].min())
@@ -401,7 +405,8 @@ def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, l
             raise ConvexifyCancelled("convexification cancelled")
         piece, n_reflex, stall = stack.pop()
         if n_reflex == (0, 0):
-            plane = elongation_plane(piece.verts, max_elongation) if max_elongation else None
+            plane = (elongation_plane(piece.verts, max_elongation, ELONGATION_MIN_LENGTH * cfg.radius / 4.0)
+                     if max_elongation else None)
             result = None if plane is None else _try_cut(piece, plane, cfg, n_reflex, run.n_cuts, allow_equal=True)
             if result is not None:  # convex pieces of a convex piece: still convex
                 run.add_cut(plane, result, stack, n_reflex, stall, stalled=False)
