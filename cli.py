@@ -87,6 +87,9 @@ def _convex_args(sub):
     sub.add_argument("--max-elongation", type=float, default=0.0,
                      help="also split imaginary cells longer than this many times their width (0: off, the paper's "
                           "method); fewer spurious cyclic groups in tunnel-like meshes")
+    sub.add_argument("--max-contacts", type=int, default=0,
+                     help="also split imaginary cells touching more than this many boundary triangles (0: off, the "
+                          "paper's method); a few more cells, smaller cyclic groups, a faster exact sort")
 
 
 def _convexification(mesh, args):
@@ -103,7 +106,8 @@ def _convexification(mesh, args):
     if args.max_elongation and args.max_elongation < 1:
         raise UsageError("--max-elongation must be at least 1 (or 0 for off)")
     return convexify(mesh, exterior=args.exterior, candidates=args.candidates, seed=args.seed,
-                     max_elongation=args.max_elongation or None, restarts=getattr(args, "restarts", 1))
+                     max_elongation=args.max_elongation or None, restarts=getattr(args, "restarts", 1),
+                     max_contacts=getattr(args, "max_contacts", 0) or None)
 
 
 def cmd_convexify(args):

@@ -79,6 +79,9 @@ def check_args(args) -> None:
     me = getattr(args, "max_elongation", None)
     if me is not None and not (math.isfinite(me) and (me == 0 or me >= 1)):
         raise UsageError(f"--max-elongation must be at least 1 (or 0 for off), got {me}")
+    mc = getattr(args, "max_contacts", None)
+    if mc is not None and mc < 0:
+        raise UsageError(f"--max-contacts must be at least 1 (or 0 for off), got {mc}")
     _int_range("--candidates", getattr(args, "candidates", None), 1, MAX_CANDIDATES)
     _int_range("--seed", getattr(args, "seed", None), 0, MAX_SEED)
     _int_range("--repeat", getattr(args, "repeat", None), 1, MAX_REPEAT)

@@ -42,6 +42,7 @@ class TETRA_OT_convexify(NeedsActiveTetra, bpy.types.Operator):
                 st["result"] = convexify(
                     mesh, exterior=s.exterior, candidates=s.candidates, seed=s.seed, restarts=s.restarts,
                     max_elongation=s.max_elongation if s.max_elongation >= 1.0 else None,
+                    max_contacts=s.max_contacts or None,
                     progress=lambda f, m="": st.update(fraction=float(f), message=str(m)),
                     should_cancel=lambda: st["cancel"])
             except ConvexifyCancelled:

@@ -68,6 +68,7 @@ class VIEW3D_PT_tetra_convexify(TetraSubPanel, bpy.types.Panel):
         row.prop(s, "seed")
         col.prop(s, "restarts")
         col.prop(s, "max_elongation")
+        col.prop(s, "max_contacts")
         col.operator("tetra.convexify", icon="MOD_SOLIDIFY")
         stats = ob.data.get("tetra_stats")
         box = layout.box()

@@ -67,6 +67,7 @@ class TetraSettings(bpy.types.PropertyGroup):
         default="hull")
     candidates: IntProperty(name="Candidates", description="Random cutting planes tried per cut (k); more gives fewer imaginary cells but takes longer", default=20, min=1, max=200)
     max_elongation: FloatProperty(name="Split long cells", description="Also cut imaginary cells longer than this many times their width, which avoids spurious cyclic groups through long cells (tunnels); 0: off, the paper's method", default=0.0, min=0.0, soft_max=10.0)
+    max_contacts: IntProperty(name="Split busy cells", description="Also cut imaginary cells touching more than this many boundary triangles: a few more cells, smaller cyclic groups and a faster exact sort on large real meshes; 0: off, the paper's method", default=0, min=0, soft_max=256)
     seed: IntProperty(name="Seed", description="Random seed of the candidate choice; the same seed gives the same cells", default=0, min=0)
     restarts: IntProperty(name="Tries", description="Cut each connected region of the exterior this many times, each with its own random stream, and keep the try with the fewest cells: a few percent fewer cells (more where the exterior falls into many regions, such as channels) for that many times the cutting time", default=1, min=1, soft_max=5, max=20)
     # imaginary cells display

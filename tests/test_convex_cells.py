@@ -263,7 +263,7 @@ def test_a_sheet_convex_to_the_tolerance_but_not_to_its_hull_is_cut_until_every_
     first = int(labels.cut_id(piece.labels[old]).max()) + 1  # the run's cuts so far: new ids follow
     run = _Progress(n_cuts=first)
     loop = dict(rng=np.random.default_rng(0), k=5, reflex_bonus=True, lookahead=1, max_elongation=None,
-                progress=None, should_cancel=None, total=vol)
+                max_contacts=None, progress=None, should_cancel=None, total=vol)
     cells, _, left = _hull_repair([piece], cfg, run, loop, scale)
     assert left == 0 and len(cells) >= 2 and run.n_cuts > first
     for c in cells:

@@ -360,6 +360,33 @@ def test_splitting_long_cells_removes_spurious_cycles():
     assert max(grouped_tets(split)) == 0
 
 
+def test_cells_touching_many_boundary_triangles_are_split_until_none_is_long_and_busy():
+    # the tunnel block's plain cells each touch some 200 boundary triangles; with
+    # max_contacts = 32 every cell touching more is too short to split (its diameter within
+    # the floor across its principal box), the invariants hold, and there are more cells
+    from tetra_convexify.core.convexify.check import check_convexification
+    from tetra_convexify.core.convexify.cutting import ELONGATION_MIN_LENGTH
+    from tetra_convexify.sample_scenes.generators import make_sample
+
+    mesh = make_sample("tunnel_block", 2)
+
+    def contacts(conv):  # distinct boundary triangles per cell
+        pairs = np.unique(np.stack([conv.contact_cell, conv.contact_tri], axis=1), axis=0)
+        return np.bincount(pairs[:, 0], minlength=conv.n_cells)
+
+    plain = convexify(mesh, candidates=5, seed=0)
+    split = convexify(mesh, candidates=5, seed=0, max_contacts=32)
+    assert contacts(plain).max() > 32
+    assert check_convexification(mesh, split) == []
+    assert split.n_cells > plain.n_cells
+    diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+    off, verts = np.asarray(split.cell_vert_offsets), np.asarray(split.verts).reshape(-1, 3)
+    for c in np.flatnonzero(contacts(split) > 32):  # the few busy cells left
+        v = verts[off[c]:off[c + 1]]
+        diameter = np.linalg.norm(v[:, None] - v[None], axis=2).max()
+        assert diameter <= np.sqrt(3) * ELONGATION_MIN_LENGTH * diag
+
+
 def test_long_cell_splits_stop_at_the_minimum_length():
     # a needle 1 long and 1e-3 wide: longer than 4 times its width, so it is split across
     # its axis at its middle; below the minimum length (a dust needle) it is left whole,

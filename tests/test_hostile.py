@@ -313,6 +313,7 @@ def argument_cases(tmp: Path, mesh: Path, out: Path):
     for cmd in (conv, sort):  # the hang
         cases.append((cmd("--max-elongation", "nan"), r"--max-elongation must be at least 1"))
         cases.append((cmd("--max-elongation", "0.5"), r"--max-elongation must be at least 1"))
+        cases.append((cmd("--max-contacts", "-3"), r"--max-contacts must be at least 1"))
         cases.append((cmd("--seed", "-1"), r"--seed must be between 0"))
         cases.append((cmd("--candidates", "0"), r"--candidates must be between 1"))
     cases += [

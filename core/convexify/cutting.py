@@ -55,7 +55,7 @@ LAZY_SPLITS = True   # one split for most cuts; False: both splits up front, as 
 FLAP_AREA_RATIO = 1e8  # an in-plane triangle larger than this times snap^2 is a real face, not debris
 PARALLEL_NORM = 1e-9   # |z x n| below this: n is along z (unit vectors)
 DEGENERATE_NORM = 1e-12  # |n1 - n2| below this: the two unit normals agree, no bisector
-ELONGATION_MIN_LENGTH = 0.02  # max_elongation splits only cells longer than this (of the mesh's scale):
+ELONGATION_MIN_LENGTH = 0.02  # the splits for sorting cut only cells longer than this (of the mesh's scale):
                               # a shorter one ties only nearby faces, and a dust needle would be
                               # halved about log2(length / width) times (fea_bracket: 19 min, unfinished)
 
@@ -289,6 +289,47 @@ def elongation_plane(verts: np.ndarray, max_elongation: float, min_length: float
     return np.array([*n, -mid])
 
 
+def sorting_plane(piece: Piece, labels: LabelScheme, max_elongation: float | None, max_contacts: int | None,
+                  min_length: float = 0.0):
+    """A plane through the middle of a convex piece across its longest principal axis,
+    when it is longer than ``min_length`` and either elongated (``elongation_plane``) or
+    touching more than ``max_contacts`` boundary triangles of the mesh; else None. Such a
+    cell ties far-apart faces into one node of the sorting graph ("all behind it before all
+    in front of it"), which chains spurious cycles through it; the parts keep the
+    relations local. Cutting a convex piece leaves convex parts."""
+    plane = elongation_plane(piece.verts, max_elongation, min_length) if max_elongation else None
+    if plane is None and max_contacts:
+        lab = piece.labels
+        if len(np.unique(lab[labels.is_boundary(lab)])) > max_contacts:
+            plane = elongation_plane(piece.verts, 1.0, min_length)
+    return plane
+
+
+def sorting_split_cells(cells, labels: LabelScheme, max_elongation, max_contacts, min_length: float) -> np.ndarray:
+    """(n,) bool: the cells ``sorting_plane`` would cut, all at once (principal extents from
+    each cell's vertex covariance, contacts as distinct boundary labels per cell)."""
+    if not cells or not (max_elongation or max_contacts):
+        return np.zeros(len(cells), dtype=bool)
+    verts, _, lab, vo, _, t_cell = concatenate_pieces(cells)
+    n, nv = len(cells), np.diff(vo)
+    owner = np.repeat(np.arange(n), nv)
+    X = verts - (np.add.reduceat(verts, vo[:-1]) / nv[:, None])[owner]
+    cov = np.add.reduceat((X[:, :, None] * X[:, None, :]).reshape(-1, 9), vo[:-1]).reshape(n, 3, 3)
+    axes = np.linalg.eigh(cov)[1][:, :, ::-1]  # columns: principal directions, largest first
+    proj = np.einsum("vi,vij->vj", X, axes[owner])
+    ext = np.maximum.reduceat(proj, vo[:-1]) - np.minimum.reduceat(proj, vo[:-1])
+    long = ext[:, 0] > min_length
+    split = np.zeros(n, dtype=bool)
+    if max_elongation:
+        split |= long & (ext[:, 1] > 0) & (ext[:, 0] > max_elongation * ext[:, 1])
+    if max_contacts:
+        b = labels.is_boundary(lab)
+        base = int(lab[b].max()) + 1 if b.any() else 1
+        per = np.bincount(np.unique(t_cell[b] * base + lab[b]) // base, minlength=n)  # distinct triangles
+        split |= long & (per > max_contacts)
+    return split
+
+
 def _ranked(scores: np.ndarray) -> np.ndarray:
     """Indices of the finite scores, best (lowest) first, ties in input order."""
     o = np.argsort(scores, kind="stable")
@@ -397,7 +438,7 @@ class _Progress:
 
 
 def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, lookahead, max_elongation,
-                progress, should_cancel, total):
+                max_contacts, progress, should_cancel, total):
     """The one loop, over pieces: cut each non-convex piece on ``stack`` until its parts are
     cells (``run.cells``); slivers the cuts leave go to ``run.slivers``."""
     while stack:
@@ -405,8 +446,8 @@ def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, l
             raise ConvexifyCancelled("convexification cancelled")
         piece, n_reflex, stall = stack.pop()
         if n_reflex == (0, 0):
-            plane = (elongation_plane(piece.verts, max_elongation, ELONGATION_MIN_LENGTH * cfg.radius / 4.0)
-                     if max_elongation else None)
+            plane = sorting_plane(piece, cfg.labels, max_elongation, max_contacts,
+                                  ELONGATION_MIN_LENGTH * cfg.radius / 4.0)
             result = None if plane is None else _try_cut(piece, plane, cfg, n_reflex, run.n_cuts, allow_equal=True)
             if result is not None:  # convex pieces of a convex piece: still convex
                 run.add_cut(plane, result, stack, n_reflex, stall, stalled=False)
@@ -545,6 +586,17 @@ def _recut(cells, bad: np.ndarray, cfg: CutSettings, run: _Progress, loop: dict)
                             delta=cfg.delta)
 
 
+def _split_for_sorting(cells, cfg: CutSettings, run: _Progress, loop: dict):
+    """The cells ``sorting_plane`` would cut (long ones, or ones touching many boundary
+    triangles) cut again until none is (``_recut``: their parts are convex, judged by the
+    exact test). Returns (cells, merged count)."""
+    marked = sorting_split_cells(cells, cfg.labels, loop["max_elongation"], loop["max_contacts"],
+                                 ELONGATION_MIN_LENGTH * cfg.radius / 4.0)
+    if not marked.any():
+        return cells, 0
+    return _recut(cells, marked, cfg, run, loop)
+
+
 def hull_excess(piece: Piece, scale: float) -> bool:
     """Whether the convex hull of ``piece`` exceeds it by more than HULL_EXCESS_RATIO of its
     volume and HULL_EXCESS_RTOL of ``scale`` cubed (manifold3d's QuickHull, whose epsilon
@@ -582,7 +634,8 @@ def _hull_repair(cells, cfg: CutSettings, run: _Progress, loop: dict, scale: flo
 def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed: int = 0,
               progress=None, should_cancel=None, reflex_bonus: bool = True,
               ext: Exterior | None = None, max_elongation: float | None = None,
-              merge_convex: bool = True, lookahead: int = 1, restarts: int = 1) -> Convexification:
+              merge_convex: bool = True, lookahead: int = 1, restarts: int = 1,
+              max_contacts: int | None = None) -> Convexification:
     """Split the exterior volume of ``mesh`` into convex imaginary cells.
 
     candidates:    k, random candidate triangles per cut (paper: 1..20)
@@ -594,6 +647,9 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
                    (False: the paper's plain crossing count)
     max_elongation: split convex cells whose longest principal extent exceeds this many
                    times the next one (None: never; see ``elongation_plane``)
+    max_contacts:  split convex cells touching more than this many boundary triangles
+                   (None: never; see ``sorting_plane``); both splits come after the merges,
+                   trading a few more cells for smaller cyclic groups in the sort
     lookahead:     cuts actually made per piece among the best-scored candidates, keeping
                    the one that leaves the fewest non-convex children (1: the best score)
     restarts:      cut each connected piece of the exterior this many times with
@@ -618,17 +674,23 @@ def convexify(mesh: TetMesh, exterior: str = "hull", candidates: int = 20, seed:
     stack = [(p, _measure(p.verts, p.tris, cfg.tol), 0) for p in reversed(ext.pieces)]
     run = _Progress()
     total = max(ext.volume, TINY)
-    loop = dict(rng=rng, k=k, reflex_bonus=reflex_bonus, lookahead=lookahead, max_elongation=max_elongation,
-                progress=progress, should_cancel=should_cancel, total=total)
+    # the splits for sorting come after the merges (which would undo them): the first loop
+    # cuts for convexity only; later loops (the repairs) keep the parts within the rule
+    loop = dict(rng=rng, k=k, reflex_bonus=reflex_bonus, lookahead=lookahead, max_elongation=None,
+                max_contacts=None, progress=progress, should_cancel=should_cancel, total=total)
     if int(restarts) > 1:
         _cut_with_restarts(stack, cfg, run, int(restarts), seed, loop)
     else:
         _cut_pieces(stack, cfg, run, **loop)
     delta = tolerance.cell_delta  # merges and the repair pass keep every cell convex by the exact test
     cells, merged = merge_thin_cells(run.cells, cfg.tol, cfg.labels.cut_base, run.slivers, should_cancel, delta)
-    if merge_convex and max_elongation is None:  # merging would undo the elongation splits
+    if merge_convex:
         cells, more = merge_convex_neighbours(cells, cfg.tol, cfg.labels.cut_base, np.array(run.cut_planes).reshape(-1, 4),
                                               should_cancel, delta)
+        merged += more
+    loop.update(max_elongation=max_elongation, max_contacts=max_contacts)
+    if max_elongation or max_contacts:
+        cells, more = _split_for_sorting(cells, replace(cfg, delta=delta), run, loop)
         merged += more
     cells, more = _repair(cells, replace(cfg, delta=delta), run, loop)
     merged += more
