@@ -87,7 +87,7 @@ static void tc_rows_free(tc_rows *o) { free(o->i); free(o->j); free(o->c); }
 static inline void tc_pair_edge(const double *X, const tc_sat *sat, const uint8_t *bmask, int64_t i, int64_t j,
                                 int ok_i, int ok_j, int persp, const double *v, double tol, tc_rows *o) {
     if (!tc_share_rays_sat(sat + i, sat + j, persp, tol)) return;
-    int f = tc_front_of(X + 12 * i, X + 12 * j, persp, v, tol, bmask[i] | bmask[j] << 4, fmax(sat[i].ref, sat[j].ref)), code;
+    int f = tc_front_of(X + 12 * i, X + 12 * j, persp, v, tol, bmask[i] | bmask[j] << 4, sat + i, sat + j), code;
     if (f == 0) code = 2;
     else if (f > 0) { if (!ok_j) return; code = 1; } /* j in front */
     else { if (!ok_i) return; code = -1; }

@@ -23,10 +23,25 @@ static inline double tc_edge_ref(const double *A) {
  * Orthographic: no separating axis among the normals of the projected edges. Perspective:
  * no separating plane through the eye and an edge, once both tets lie beyond a plane
  * through the eye (else 1: a superset). */
-typedef struct { double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3], ref; uint8_t ok[6]; } tc_sat;
+typedef struct {
+    double P[12], n[6][3], ln[6], lo[6], hi[6], cd[3], ref;
+    double fn[4][3], fd[4], fln[4]; /* face planes for tc_front_of: unit normal, offset, |cross| */
+    uint8_t ok[6];
+} tc_sat;
 
 static void tc_sat_init(tc_sat *S, const double *A, int persp, const double *v) {
     S->ref = tc_edge_ref(A);
+    for (int l = 0; l < 4; l++) { /* the same arithmetic as tc_front_of's own face planes */
+        const int *f = tc_face[l];
+        double u[3], w[3], *n = S->fn[l];
+        tc_sub(A + 3 * f[1], A + 3 * f[0], u);
+        tc_sub(A + 3 * f[2], A + 3 * f[0], w);
+        tc_cross(u, w, n);
+        double ln = tc_norm(n);
+        S->fln[l] = ln;
+        n[0] /= ln; n[1] /= ln; n[2] /= ln;
+        S->fd[l] = -tc_dot(n, A + 3 * f[0]);
+    }
     if (persp) {
         double ca[3] = {0, 0, 0};
         for (int q = 0; q < 4; q++)
@@ -87,14 +102,14 @@ static int tc_share_rays(const double *A, const double *B, int persp, const doub
 
 /* first: bits 0-3 (A's faces) and 4-7 (B's) of face planes to try before the others (the
  * group pairs' boundary faces, which most often separate two tets across imaginary cells);
- * the answer does not depend on the order: any separating plane gives the same one. ref:
- * the largest absolute coordinate difference along an edge of either tet (tc_edge_ref),
- * or negative to compute it here. */
+ * the answer does not depend on the order: any separating plane gives the same one.
+ * SA, SB: the tets' tc_sat (their edge scale and face planes, made once per tet), or NULL
+ * to compute them here; the arithmetic is the same either way. */
 static int tc_front_of(const double *A, const double *B, int persp, const double *v, double tol, int first,
-                       double ref) {
+                       const tc_sat *SA, const tc_sat *SB) {
     double ea[6][3], eb[6][3];
     int edges = 0; /* computed once an edge-edge plane is needed */
-    if (!(ref >= 0)) ref = fmax(tc_edge_ref(A), tc_edge_ref(B));
+    double ref = SA && SB ? fmax(SA->ref, SB->ref) : fmax(tc_edge_ref(A), tc_edge_ref(B));
     double best = -INFINITY, best_s = 0, best_flip = 1;
     for (int k = 0; k < 52; k++) { /* the first faces, the other faces, the 36 edge pairs */
         int c = k < 16 ? k & 7 : k - 8;
@@ -106,24 +121,33 @@ static int tc_front_of(const double *A, const double *B, int persp, const double
             }
             edges = 1;
         }
-        double n[3], u[3], w[3];
-        const double *p;
-        if (c < 8) {
-            const double *P = c < 4 ? A : B;
-            const int *f = tc_face[c & 3];
-            tc_sub(P + 3 * f[1], P + 3 * f[0], u);
-            tc_sub(P + 3 * f[2], P + 3 * f[0], w);
-            tc_cross(u, w, n);
-            p = P + 3 * f[0];
+        double n[3], u[3], w[3], d, ln;
+        const tc_sat *S = c < 4 ? SA : SB;
+        if (c < 8 && S) { /* a face plane made once per tet */
+            ln = S->fln[c & 3];
+            if (!(ln > 1e-12 * ref * ref)) continue;
+            memcpy(n, S->fn[c & 3], sizeof n);
+            d = S->fd[c & 3];
         } else {
-            int i = (c - 8) / 6, j = (c - 8) % 6;
-            tc_cross(ea[i], eb[j], n);
-            p = A + 3 * tc_edge[i][0];
+            const double *p;
+            if (c < 8) {
+                const double *P = c < 4 ? A : B;
+                const int *f = tc_face[c & 3];
+                tc_sub(P + 3 * f[1], P + 3 * f[0], u);
+                tc_sub(P + 3 * f[2], P + 3 * f[0], w);
+                tc_cross(u, w, n);
+                p = P + 3 * f[0];
+            } else {
+                int i = (c - 8) / 6, j = (c - 8) % 6;
+                tc_cross(ea[i], eb[j], n);
+                p = A + 3 * tc_edge[i][0];
+            }
+            ln = tc_norm(n);
+            if (!(ln > 1e-12 * ref * ref)) continue;
+            n[0] /= ln; n[1] /= ln; n[2] /= ln;
+            d = -tc_dot(n, p);
         }
-        double ln = tc_norm(n);
-        if (!(ln > 1e-12 * ref * ref)) continue;
-        n[0] /= ln; n[1] /= ln; n[2] /= ln;
-        double d = -tc_dot(n, p), alo, ahi, blo, bhi;
+        double alo, ahi, blo, bhi;
         tc_range(n, A, d, &alo, &ahi);
         tc_range(n, B, d, &blo, &bhi);
         double m1 = blo - ahi, m2 = alo - bhi, m = m1 > m2 ? m1 : m2;
@@ -151,7 +175,7 @@ TC_API int32_t tc_tet_pairs(int64_t g, const double *X, int64_t k, const int64_t
     for (int64_t q = 0; q < k; q++) {
         const double *A = X + 12 * pi[q], *B = X + 12 * pj[q];
         if (!tc_share_rays(A, B, persp, view, tol)) { out[q] = 0; continue; }
-        int f = tc_front_of(A, B, persp, view, tol, 0, -1.0);
+        int f = tc_front_of(A, B, persp, view, tol, 0, NULL, NULL);
         out[q] = (int8_t)(f == 0 ? 2 : f);
     }
     return 0;
