@@ -62,7 +62,8 @@ def main(argv=None):
         for label, split in runs:
             cells, faces, secs, sort, raw = measure(mesh, args.views, **split)
             base = base or (cells, sort)
-            print(f"{Path(spec).stem[:20]:>20} {label:>16} {cells:7d} {cells / base[0]:7.3f} {faces:6.2f} "
+            ratio = f"{cells / base[0]:7.3f}" if base[0] else f"{'-':>7}"  # a convex mesh has none
+            print(f"{Path(spec).stem[:20]:>20} {label:>16} {cells:7d} {ratio} {faces:6.2f} "
                   f"{secs:7.1f} {sort * 1e3:8.2f} {base[1] / sort:8.2f} {100 * raw:9.0f}%", flush=True)
 
 
