@@ -292,22 +292,26 @@ def elongation_plane(verts: np.ndarray, max_elongation: float, min_length: float
 def sorting_plane(piece: Piece, labels: LabelScheme, max_elongation: float | None, max_contacts: int | None,
                   min_length: float = 0.0):
     """A plane through the middle of a convex piece across its longest principal axis,
-    when it is longer than ``min_length`` and either elongated (``elongation_plane``) or
-    touching more than ``max_contacts`` boundary triangles of the mesh; else None. Such a
-    cell ties far-apart faces into one node of the sorting graph ("all behind it before all
-    in front of it"), which chains spurious cycles through it; the parts keep the
+    when ``sorting_split_cells`` marks it (longer than ``min_length`` and either elongated
+    or touching more than ``max_contacts`` boundary triangles of the mesh); else None. Such
+    a cell ties far-apart faces into one node of the sorting graph ("all behind it before
+    all in front of it"), which chains spurious cycles through it; the parts keep the
     relations local. Cutting a convex piece leaves convex parts."""
-    plane = elongation_plane(piece.verts, max_elongation, min_length) if max_elongation else None
-    if plane is None and max_contacts:
-        lab = piece.labels
-        if len(np.unique(lab[labels.is_boundary(lab)])) > max_contacts:
-            plane = elongation_plane(piece.verts, 1.0, min_length)
-    return plane
+    if not sorting_split_cells([piece], labels, max_elongation, max_contacts, min_length)[0]:
+        return None
+    return elongation_plane(piece.verts, 1.0)
+
+
+def split_min_length(cfg: CutSettings) -> float:
+    """The length below which the splits for sorting leave a cell whole."""
+    return ELONGATION_MIN_LENGTH * cfg.radius / 4.0  # radius: 4 times the mesh's scale
 
 
 def sorting_split_cells(cells, labels: LabelScheme, max_elongation, max_contacts, min_length: float) -> np.ndarray:
-    """(n,) bool: the cells ``sorting_plane`` would cut, all at once (principal extents from
-    each cell's vertex covariance, contacts as distinct boundary labels per cell)."""
+    """(n,) bool: the cells the splits for sorting cut, all at once: longer than
+    ``min_length`` along their principal axis and more than ``max_elongation`` times their
+    next extent, or touching more than ``max_contacts`` distinct boundary triangles
+    (principal extents from each cell's vertex covariance)."""
     if not cells or not (max_elongation or max_contacts):
         return np.zeros(len(cells), dtype=bool)
     verts, _, lab, vo, _, t_cell = concatenate_pieces(cells)
@@ -446,8 +450,7 @@ def _cut_pieces(stack, cfg: CutSettings, run: _Progress, rng, k, reflex_bonus, l
             raise ConvexifyCancelled("convexification cancelled")
         piece, n_reflex, stall = stack.pop()
         if n_reflex == (0, 0):
-            plane = sorting_plane(piece, cfg.labels, max_elongation, max_contacts,
-                                  ELONGATION_MIN_LENGTH * cfg.radius / 4.0)
+            plane = sorting_plane(piece, cfg.labels, max_elongation, max_contacts, split_min_length(cfg))
             result = None if plane is None else _try_cut(piece, plane, cfg, n_reflex, run.n_cuts, allow_equal=True)
             if result is not None:  # convex pieces of a convex piece: still convex
                 run.add_cut(plane, result, stack, n_reflex, stall, stalled=False)
@@ -591,7 +594,7 @@ def _split_for_sorting(cells, cfg: CutSettings, run: _Progress, loop: dict):
     triangles) cut again until none is (``_recut``: their parts are convex, judged by the
     exact test). Returns (cells, merged count)."""
     marked = sorting_split_cells(cells, cfg.labels, loop["max_elongation"], loop["max_contacts"],
-                                 ELONGATION_MIN_LENGTH * cfg.radius / 4.0)
+                                 split_min_length(cfg))
     if not marked.any():
         return cells, 0
     return _recut(cells, marked, cfg, run, loop)

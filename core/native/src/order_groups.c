@@ -56,7 +56,7 @@ TC_API int32_t tc_order_groups(int32_t n, int32_t m, const int32_t *ptr, const i
         if (t - first < 2) t = first;
     }
     nt = t;
-    if (nt < 2) { if (order) tc_tets_of(seq, n, m, order); goto done; }
+    if (nt < 2) goto done;
     for (int64_t a = 0; a < nt; a++) loc[T[a]] = (int32_t)a;
     /* edges: the interfaces joining two tets of one group, then the boundary tets' pairs */
     int64_t ne = 0, cap_e = 0;
@@ -166,8 +166,8 @@ write_back:
         seq[pos[gstart[gid[a]]++]] = T[a];
     }
     result = n_cyc;
-    if (order) tc_tets_of(seq, n, m, order);
 done:
+    if (order && result >= 0) tc_tets_of(seq, n, m, order); /* seq as it is now, reordered or not */
     free(loc); free(T); free(gid); free(pos); free(bl); free(blab); free(bm); free(X);
     free(eb); free(ef); free(cptr); free(adj); free(buf); free(roots); free(by); free(dk);
     tc_rows_free(&rows);

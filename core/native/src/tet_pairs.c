@@ -17,6 +17,18 @@ static inline double tc_edge_ref(const double *A) {
     return ref;
 }
 
+/* face l of tet A (4, 3): unit normal n (not normalised when ln is 0), offset d, |cross| ln */
+static inline void tc_face_plane(const double *A, int l, double *n, double *d, double *ln) {
+    const int *f = tc_face[l];
+    double u[3], w[3];
+    tc_sub(A + 3 * f[1], A + 3 * f[0], u);
+    tc_sub(A + 3 * f[2], A + 3 * f[0], w);
+    tc_cross(u, w, n);
+    *ln = tc_norm(n);
+    if (*ln > 0) { n[0] /= *ln; n[1] /= *ln; n[2] /= *ln; }
+    *d = -tc_dot(n, A + 3 * f[0]);
+}
+
 /* Whether a view ray passes through both tets, each tet's half of the test done once (the
  * group pairs test every tet against many): its points (relative to the eye in
  * perspective), the six axes of its edges, their validity and the tet's own range on each.
@@ -31,17 +43,7 @@ typedef struct {
 
 static void tc_sat_init(tc_sat *S, const double *A, int persp, const double *v) {
     S->ref = tc_edge_ref(A);
-    for (int l = 0; l < 4; l++) { /* the same arithmetic as tc_front_of's own face planes */
-        const int *f = tc_face[l];
-        double u[3], w[3], *n = S->fn[l];
-        tc_sub(A + 3 * f[1], A + 3 * f[0], u);
-        tc_sub(A + 3 * f[2], A + 3 * f[0], w);
-        tc_cross(u, w, n);
-        double ln = tc_norm(n);
-        S->fln[l] = ln;
-        n[0] /= ln; n[1] /= ln; n[2] /= ln;
-        S->fd[l] = -tc_dot(n, A + 3 * f[0]);
-    }
+    for (int l = 0; l < 4; l++) tc_face_plane(A, l, S->fn[l], S->fd + l, S->fln + l); /* for tc_front_of */
     if (persp) {
         double ca[3] = {0, 0, 0};
         for (int q = 0; q < 4; q++)
@@ -121,32 +123,22 @@ static int tc_front_of(const double *A, const double *B, int persp, const double
             }
             edges = 1;
         }
-        double n[3], u[3], w[3], d, ln;
+        double n[3], d, ln;
         const tc_sat *S = c < 4 ? SA : SB;
         if (c < 8 && S) { /* a face plane made once per tet */
             ln = S->fln[c & 3];
-            if (!(ln > 1e-12 * ref * ref)) continue;
             memcpy(n, S->fn[c & 3], sizeof n);
             d = S->fd[c & 3];
+        } else if (c < 8) {
+            tc_face_plane(c < 4 ? A : B, c & 3, n, &d, &ln);
         } else {
-            const double *p;
-            if (c < 8) {
-                const double *P = c < 4 ? A : B;
-                const int *f = tc_face[c & 3];
-                tc_sub(P + 3 * f[1], P + 3 * f[0], u);
-                tc_sub(P + 3 * f[2], P + 3 * f[0], w);
-                tc_cross(u, w, n);
-                p = P + 3 * f[0];
-            } else {
-                int i = (c - 8) / 6, j = (c - 8) % 6;
-                tc_cross(ea[i], eb[j], n);
-                p = A + 3 * tc_edge[i][0];
-            }
+            int i = (c - 8) / 6, j = (c - 8) % 6;
+            tc_cross(ea[i], eb[j], n);
             ln = tc_norm(n);
-            if (!(ln > 1e-12 * ref * ref)) continue;
-            n[0] /= ln; n[1] /= ln; n[2] /= ln;
-            d = -tc_dot(n, p);
+            if (ln > 0) { n[0] /= ln; n[1] /= ln; n[2] /= ln; }
+            d = -tc_dot(n, A + 3 * tc_edge[i][0]);
         }
+        if (!(ln > 1e-12 * ref * ref)) continue;
         double alo, ahi, blo, bhi;
         tc_range(n, A, d, &alo, &ahi);
         tc_range(n, B, d, &blo, &bhi);
